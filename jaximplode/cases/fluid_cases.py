@@ -1,0 +1,128 @@
+"""Built-in fluid cases: the verification problems of the fluid solver.
+
+- ``sod``: Sod's shock tube (J. Comput. Phys. 27, 1978), ideal gas gamma = 1.4.
+- ``water-air-shock-tube``: the stiffened-gas water / air tube of Saurel & Abgrall
+  (J. Comput. Phys. 150, 1999): water gamma 4.4, p_inf 6e8 Pa, 1000 kg/m^3, 1e9 Pa | air
+  gamma 1.4, 50 kg/m^3, 1e5 Pa, interface at 0.7 m, t = 240 µs.
+- ``bubble-collapse``: a 1 mm air bubble at 1 kPa in Mie–Grüneisen water at 0.1 MPa, 1D
+  spherical; compared with a Keller–Miksis solution in the tests.
+"""
+
+from __future__ import annotations
+
+from .registry import BuiltinCase, register_case
+
+WATER_MG = {
+    "eos": "mie-gruneisen",
+    "rho0": 1000.0,
+    "C": 1490.0,
+    "S1": 1.79,
+    "S2": 0.0,
+    "S3": 0.0,
+    "gamma0": 0.11,
+    "a": 0.0,
+    "cutoff": 0.0,
+}
+AIR = {"eos": "ideal-gas", "gamma": 1.4, "rho_ref": 1.3, "cutoff": 0.0}
+
+register_case(
+    BuiltinCase(
+        name="sod",
+        description="Sod shock tube, ideal gas, 1D planar (exact solution in the tests)",
+        kind="fluid",
+        overrides={
+            "description": "Sod shock tube",
+            "grid": {
+                "geometry": "planar",
+                "x": {"points": [0.0, 1.0], "cells": [400], "ratios": [1.0]},
+            },
+            "materials": {"gas": {"eos": "ideal-gas", "gamma": 1.4, "rho_ref": 1.0}},
+            "initial": {"material": "gas", "density": 0.125, "pressure": 0.1, "velocity": [0.0]},
+            "regions": [
+                {
+                    "shape": "box",
+                    "lo": [0.0],
+                    "hi": [0.5],
+                    "material": "gas",
+                    "density": 1.0,
+                    "pressure": 1.0,
+                    "velocity": [0.0],
+                }
+            ],
+            "boundaries": {"x_lo": "transmissive", "x_hi": "transmissive"},
+            "run": {"t_end": 0.2, "snapshots": 4},
+            "sensors": {"mid": [0.5], "right": [0.8]},
+        },
+    )
+)
+
+register_case(
+    BuiltinCase(
+        name="water-air-shock-tube",
+        description="water (stiffened gas, 1 GPa) | air (0.1 MPa) shock tube, 1D, t = 240 us",
+        kind="fluid",
+        overrides={
+            "description": "Water-air shock tube (Saurel & Abgrall 1999)",
+            "grid": {
+                "geometry": "planar",
+                "x": {"points": [0.0, 1.0], "cells": [500], "ratios": [1.0]},
+            },
+            "materials": {
+                "water": {"eos": "stiffened-gas", "gamma": 4.4, "p_inf": 6.0e8, "rho_ref": 1000.0},
+                "air": {"eos": "ideal-gas", "gamma": 1.4, "rho_ref": 50.0},
+            },
+            "initial": {"material": "air", "density": 50.0, "pressure": 1.0e5, "velocity": [0.0]},
+            "regions": [
+                {
+                    "shape": "box",
+                    "lo": [0.0],
+                    "hi": [0.7],
+                    "material": "water",
+                    "density": 1000.0,
+                    "pressure": 1.0e9,
+                    "velocity": [0.0],
+                }
+            ],
+            "boundaries": {"x_lo": "transmissive", "x_hi": "transmissive"},
+            "run": {"t_end": 240e-6, "snapshots": 4},
+            "sensors": {"water": [0.5], "air": [0.9]},
+        },
+    )
+)
+
+register_case(
+    BuiltinCase(
+        name="bubble-collapse",
+        description="1 mm air bubble (1 kPa) collapsing in water (0.1 MPa), 1D spherical",
+        kind="fluid",
+        overrides={
+            "description": "Spherical air-bubble collapse (compare Keller-Miksis)",
+            "grid": {
+                "geometry": "spherical",
+                "r": {"points": [0.0, 2.0e-3, 40.0e-3], "cells": [200, 150], "ratios": [1.0, 1.02]},
+            },
+            "materials": {"water": dict(WATER_MG), "air": dict(AIR)},
+            "initial": {
+                "material": "water",
+                "density": 1000.0,
+                "pressure": 1.0e5,
+                "velocity": [0.0],
+            },
+            "regions": [
+                {
+                    "shape": "sphere",
+                    "centre": [0.0],
+                    "radius": 1.0e-3,
+                    "material": "air",
+                    "density": 0.01209,
+                    "pressure": 1.0e3,
+                    "velocity": [0.0],
+                }
+            ],
+            "boundaries": {"r_lo": "axis", "r_hi": "nonreflecting", "far_pressure": 1.0e5},
+            "numerics": {"kapila": True},
+            "run": {"t_end": 110e-6, "snapshots": 5},
+            "sensors": {"wall_2R0": [2.0e-3], "far_10R0": [10.0e-3]},
+        },
+    )
+)

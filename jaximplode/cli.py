@@ -1,0 +1,272 @@
+"""The ``jaximplode`` command line (host side).
+
+``jaximplode cases | run | collapse | show``; see ``jaximplode --help`` and ``INTERFACE.md``.
+
+Exit status: 0 done (also when the shell did not collapse); 2 invalid input; 3 the run went
+unphysical (results up to then saved); 130 interrupted (results up to then saved).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+import time
+
+from .errors import InputError, UnphysicalError
+from .output import RunOutput
+
+__all__ = ["main"]
+
+EXIT_OK = 0
+EXIT_INPUT = 2
+EXIT_UNPHYSICAL = 3
+EXIT_INTERRUPTED = 130
+
+
+def _jsonable(value):
+    """Plain JSON: numpy values become Python ones, non-finite floats ``null``."""
+    import numpy as np
+
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return _jsonable(value.item())
+    if hasattr(value, "__array__") and hasattr(value, "tolist"):  # e.g. a jax array
+        return _jsonable(value.tolist())
+    if isinstance(value, bytes):
+        return value.decode("utf-8")
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _dumps(obj) -> str:
+    return json.dumps(_jsonable(obj), allow_nan=False)
+
+
+def _resolve(spec: str, sets) -> tuple[dict, object]:
+    """Load, override and check a case; returns ``(case, kind)``."""
+    from .config import apply_overrides, check_unknown_keys, get_kind, load_case
+
+    case = load_case(spec)
+    apply_overrides(case, sets or [])
+    kind = get_kind(case["kind"])
+    check_unknown_keys(case, kind)
+    if kind.validate is not None:
+        kind.validate(case)
+    return case, kind
+
+
+def _device() -> str:
+    import jax
+
+    device = jax.devices()[0]
+    return f"{device.platform}: {device.device_kind}"
+
+
+def _save(outdir: pathlib.Path, out: RunOutput, case_toml, dtype, device, wall) -> list:
+    from .io import write_results
+    from .plot import make_plots
+
+    results = write_results(
+        outdir / "results.h5",
+        out,
+        case_toml=case_toml,
+        dtype=dtype,
+        device=device,
+        wall_time_s=wall,
+    )
+    written = [results]
+    try:
+        written += make_plots(out, outdir)
+    except Exception as exc:  # the results are saved; a plot failure must not hide them
+        print(f"warning: plotting failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+    return written
+
+
+def _cmd_cases(args) -> int:
+    import jaximplode.cases  # noqa: F401  (registers the built-in cases)
+
+    from .cases.registry import CASES
+
+    for name, case in CASES.items():
+        print(f"{name}  {case.description}")
+    return EXIT_OK
+
+
+def _cmd_run(args) -> int:
+    from .config import dump_case
+    from .io import atomic_write_text
+
+    case, kind = _resolve(args.case, args.set)
+    if kind.run is None:
+        raise InputError("kind", kind.name, "a kind that can be run (try `jaximplode collapse`)")
+    outdir = pathlib.Path(args.out) if args.out else pathlib.Path("runs") / case["name"]
+    case_toml = dump_case(case)
+    atomic_write_text(outdir / "case.toml", case_toml)
+
+    if args.dtype == "float64":
+        import jax
+
+        jax.config.update("jax_enable_x64", True)  # user-level choice, made by the CLI
+    device = _device()
+
+    t0 = time.perf_counter()
+    try:
+        out = kind.run(case, dtype=args.dtype, progress=not args.no_progress)
+    except KeyboardInterrupt as exc:
+        wall = time.perf_counter() - t0
+        partial = exc.args[0] if exc.args and isinstance(exc.args[0], RunOutput) else None
+        if partial is not None:
+            partial.status = "interrupted"
+            _save(outdir, partial, case_toml, args.dtype, device, wall)
+            print(f"interrupted: results up to then saved in {outdir}", file=sys.stderr)
+        else:
+            print("interrupted: nothing to save", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except UnphysicalError as exc:
+        wall = time.perf_counter() - t0
+        if isinstance(exc.partial, RunOutput):
+            exc.partial.status = "unphysical"
+            exc.partial.diagnosis = exc.partial.diagnosis or exc.diagnosis
+            _save(outdir, exc.partial, case_toml, args.dtype, device, wall)
+            print(
+                f"unphysical: {exc.diagnosis} (results up to then saved in {outdir})",
+                file=sys.stderr,
+            )
+        else:
+            print(f"unphysical: {exc.diagnosis}", file=sys.stderr)
+        return EXIT_UNPHYSICAL
+    wall = time.perf_counter() - t0
+
+    written = _save(outdir, out, case_toml, args.dtype, device, wall)
+    if out.status == "unphysical":
+        print(
+            f"unphysical: {out.diagnosis or 'no diagnosis given'} "
+            f"(results up to then saved in {outdir})",
+            file=sys.stderr,
+        )
+        return EXIT_UNPHYSICAL
+    if out.status == "interrupted":
+        print(f"interrupted: results up to then saved in {outdir}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    names = ", ".join(p.name for p in written)
+    print(f"{out.status}: wrote {outdir} ({names}, case.toml) in {wall:.3g} s", file=sys.stderr)
+    return EXIT_OK
+
+
+def _cmd_collapse(args) -> int:
+    from .io import atomic_write_text
+
+    case, kind = _resolve(args.case, args.set)
+    if kind.collapse is None:
+        raise InputError("kind", kind.name, "a kind with a collapse prediction")
+    text = _dumps(kind.collapse(case))
+    if args.out:
+        atomic_write_text(pathlib.Path(args.out) / "collapse.json", text + "\n")
+    print(text)
+    return EXIT_OK
+
+
+def _cmd_show(args) -> int:
+    from .io import read_summary
+
+    path = pathlib.Path(args.results)
+    if path.is_dir():
+        path = path / "results.h5"
+    if not path.is_file():
+        raise InputError("RESULTS.h5", str(path), "an existing results file (or its folder)")
+    try:
+        summary = read_summary(path)
+    except OSError as exc:
+        raise InputError(
+            "RESULTS.h5", str(path), "a readable HDF5 results file", hint=str(exc)
+        ) from None
+    print(_dumps(summary))
+    return EXIT_OK
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="jaximplode",
+        description="Simulate the underwater implosion of thin-walled cylinders.",
+        epilog="Exit status: 0 done; 2 invalid input; 3 unphysical run; 130 interrupted.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser(
+        "cases",
+        help="list the built-in cases",
+        description="List the built-in cases, one per line: name, two spaces, description.",
+    )
+    p.set_defaults(func=_cmd_cases)
+
+    set_help = (
+        "override a field of the case by its dotted path, e.g. --set grid.cells=400 "
+        "(VALUE is read as TOML, else as a string; repeatable)"
+    )
+
+    p = sub.add_parser(
+        "run",
+        help="run a case",
+        description="Run a case; write DIR/results.h5, DIR/case.toml and the plots.",
+    )
+    p.add_argument("case", metavar="CASE", help="a built-in case name or a TOML case file")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: runs/<case name>)")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], help=set_help)
+    p.add_argument(
+        "--dtype",
+        choices=("float32", "float64"),
+        default="float32",
+        help="floating-point precision of the run (default: float32)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress display on stderr")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser(
+        "collapse",
+        help="predict the collapse pressure (structure only)",
+        description="Structure-only collapse-pressure prediction; prints one JSON object "
+        "with at least collapse_pressure_Pa and lobes.",
+    )
+    p.add_argument("case", metavar="CASE", help="a built-in case name or a TOML case file")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], help=set_help)
+    p.add_argument("--out", metavar="DIR", help="also write DIR/collapse.json")
+    p.set_defaults(func=_cmd_collapse)
+
+    p = sub.add_parser(
+        "show",
+        help="print the summary of a results file as JSON",
+        description="Print the summary of a results file as one JSON object.",
+    )
+    p.add_argument("results", metavar="RESULTS.h5", help="a results file (or its folder)")
+    p.set_defaults(func=_cmd_show)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error (argparse exits 2)
+        return int(exc.code or 0)
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

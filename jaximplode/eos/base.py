@@ -1,0 +1,76 @@
+r"""Equations of state in Mie–Grüneisen form.
+
+Every EOS here is written as
+
+.. math::  p(\rho, e) = \pi(\rho) + \Gamma\!\rho(\rho)\, e,
+
+with :math:`e` the specific internal energy (J/kg), :math:`\pi` a reference pressure (Pa) and
+:math:`\Gamma\!\rho = \partial p/\partial e|_\rho` (kg/m^3). Ideal gas, stiffened gas, LS-DYNA's
+linear-polynomial and Mie–Grüneisen forms all fit. This form is what makes the mixture
+pressure of the five-equation model closed-form (Allaire, Clerc & Kokh, J. Comput. Phys. 181,
+2002; Shyue, J. Comput. Phys. 142, 1998): with :math:`\xi_k = \rho_k/\Gamma\!\rho_k`,
+
+.. math::  \rho e = \sum_k \alpha_k \xi_k (p - \pi_k) \Rightarrow
+           p = \frac{\rho e + \sum_k \alpha_k \xi_k \pi_k}{\sum_k \alpha_k \xi_k}.
+
+The sound speed follows from :math:`c^2 = \partial_\rho p|_e + (p/\rho^2)\,\partial_e p|_\rho`,
+with :math:`\pi'` and :math:`(\Gamma\!\rho)'` obtained by forward-mode differentiation, so
+each concrete EOS only writes :math:`\pi` and :math:`\Gamma\!\rho`.
+
+A tensile cutoff ``p_cut`` (Pa) is part of each material: the fluid pressure is not allowed
+below it (cavitation, as LS-DYNA's ``PC``). Every constant is a dynamic leaf.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+
+class AbstractEOS(eqx.Module):
+    """An equation of state in Mie–Grüneisen form (see module docstring).
+
+    Subclasses provide `ref_pressure` (:math:`\\pi`, Pa) and `gruneisen_rho`
+    (:math:`\\Gamma\\rho`, kg/m^3), plus the fields `p_cut` (Pa) and `rho_ref` (kg/m^3, a
+    representative density used to initialise trace amounts of a material).
+    """
+
+    @abc.abstractmethod
+    def ref_pressure(self, rho):
+        """:math:`\\pi(\\rho)` (Pa)."""
+
+    @abc.abstractmethod
+    def gruneisen_rho(self, rho):
+        """:math:`\\Gamma\\rho(\\rho) = \\partial p/\\partial e|_\\rho` (kg/m^3)."""
+
+    def pressure(self, rho, e):
+        """Pressure (Pa) from density (kg/m^3) and specific internal energy (J/kg), no cutoff."""
+        return self.ref_pressure(rho) + self.gruneisen_rho(rho) * e
+
+    def internal_energy(self, rho, p):
+        """Specific internal energy (J/kg) from density (kg/m^3) and pressure (Pa)."""
+        return (p - self.ref_pressure(rho)) / self.gruneisen_rho(rho)
+
+    def xi(self, rho):
+        """:math:`\\xi = \\rho/\\Gamma\\rho = \\partial(\\rho e)/\\partial p|_\\rho` (-)."""
+        return rho / self.gruneisen_rho(rho)
+
+    def sound_speed_sq(self, rho, p):
+        """Squared sound speed (m^2/s^2) at density (kg/m^3) and pressure (Pa)."""
+        ones = jnp.ones_like(rho)
+        pi, dpi = jax.jvp(self.ref_pressure, (rho,), (ones,))
+        gr, dgr = jax.jvp(self.gruneisen_rho, (rho,), (ones,))
+        e = (p - pi) / gr
+        return dpi + e * dgr + p * gr / rho**2
+
+    def sound_speed(self, rho, p):
+        """Sound speed (m/s); zero where the state has no real sound speed."""
+        return jnp.sqrt(jnp.maximum(self.sound_speed_sq(rho, p), 0.0))
+
+
+def as_leaf(x) -> jax.Array:
+    """A float array leaf that follows the default dtype (float32 unless x64 is on)."""
+    return jnp.asarray(x, dtype=float)

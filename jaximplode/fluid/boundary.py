@@ -1,0 +1,133 @@
+"""Boundary conditions, set per face, as ghost cells (two layers) of primitive variables.
+
+- `Wall`: rigid reflecting wall (mirror state, normal velocity reversed). `Symmetry` and
+  `Axis` are the same operation (inviscid flow); `Axis` is the r = 0 line, whose face area is
+  zero in cylindrical, spherical and axisymmetric geometry.
+- `Transmissive`: zero-gradient extrapolation.
+- `Periodic`: wrap-around (must be set on both faces of an axis).
+- `Characteristic`: non-reflecting far field from the linear characteristic (Riemann)
+  invariants :math:`p \\pm Z u_n` (Thompson, J. Comput. Phys. 68, 1987, in its simplest
+  acoustic form): the outgoing invariant comes from the interior, the incoming one from the
+  far-field state ``(p_far(t), u_far)``. With a time table for ``p_far`` this is the
+  prescribed-pressure (hydrostatic loading ramp) boundary through which outgoing waves still
+  leave, as LS-DYNA's non-reflecting faces with an applied pressure.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+import jax.numpy as jnp
+from jax import lax
+
+from ..eos.base import as_leaf
+
+
+def _sl(x, start, stop, axis):
+    return lax.slice_in_dim(x, start, stop, axis=axis)
+
+
+class AbstractBoundary(eqx.Module):
+    @abc.abstractmethod
+    def ghosts(self, model, q, axis: int, side: int, t):
+        """Two ghost layers beyond face `side` (0 low, 1 high) of array axis `axis`, ordered
+        as they sit in the padded array. `q` are the interior primitives."""
+
+
+def _flip_normal(model, g, axis):
+    iu = model.i_mom + axis - 1
+    return g.at[iu].multiply(-1.0)
+
+
+class Wall(AbstractBoundary):
+    """Rigid reflecting wall."""
+
+    def ghosts(self, model, q, axis, side, t):
+        n = q.shape[axis]
+        g = _sl(q, 0, 2, axis) if side == 0 else _sl(q, n - 2, n, axis)
+        return _flip_normal(model, jnp.flip(g, axis=axis), axis)
+
+
+class Symmetry(Wall):
+    """Symmetry plane (identical to a wall for inviscid flow)."""
+
+
+class Axis(Wall):
+    """The symmetry axis r = 0 (identical to a wall; the face area there is zero)."""
+
+
+class Transmissive(AbstractBoundary):
+    """Zero-gradient outflow."""
+
+    def ghosts(self, model, q, axis, side, t):
+        n = q.shape[axis]
+        e = _sl(q, 0, 1, axis) if side == 0 else _sl(q, n - 1, n, axis)
+        return jnp.concatenate([e, e], axis=axis)
+
+
+class Periodic(AbstractBoundary):
+    """Periodic wrap-around."""
+
+    def ghosts(self, model, q, axis, side, t):
+        n = q.shape[axis]
+        return _sl(q, n - 2, n, axis) if side == 0 else _sl(q, 0, 2, axis)
+
+
+class Characteristic(AbstractBoundary):
+    """Non-reflecting far field with a (possibly time-dependent) far-field pressure.
+
+    **Arguments:**
+
+    - `p_far`: far-field pressure (Pa): a scalar, or values at `times`.
+    - `times`: sample times (s) of `p_far`, increasing; empty for a constant pressure.
+      Linear interpolation in between, held constant outside.
+    - `u_far`: far-field normal velocity (m/s), default 0.
+    """
+
+    p_far: object = eqx.field(converter=as_leaf)
+    times: object = eqx.field(converter=as_leaf, default=())
+    u_far: object = eqx.field(converter=as_leaf, default=0.0)
+
+    def pressure_at(self, t):
+        if self.times.size == 0:
+            return self.p_far
+        return jnp.interp(t, self.times, self.p_far)
+
+    def ghosts(self, model, q, axis, side, t):
+        n = q.shape[axis]
+        e = _sl(q, 0, 1, axis) if side == 0 else _sl(q, n - 1, n, axis)
+        iu = model.i_mom + axis - 1
+        ip = model.i_E
+        s = -1.0 if side == 0 else 1.0
+        rho = model.density(e)
+        z = rho * model.sound_speed_prim(e)
+        w_out = e[ip] + s * z * e[iu]
+        w_in = self.pressure_at(t) - s * z * self.u_far
+        pb = 0.5 * (w_out + w_in)
+        ub = (w_out - w_in) / (2.0 * s * z)
+        g = e.at[ip].set(pb).at[iu].set(ub)
+        return jnp.concatenate([g, g], axis=axis)
+
+
+class PressureInlet(Characteristic):
+    """A prescribed pressure history through a non-reflecting face (the loading ramp)."""
+
+
+def pad(model, q, axis: int, bcs, t):
+    """Pad primitives `q` with two ghost layers on both sides of array axis `axis`."""
+    lo, hi = bcs
+    return jnp.concatenate(
+        [lo.ghosts(model, q, axis, 0, t), q, hi.ghosts(model, q, axis, 1, t)], axis=axis
+    )
+
+
+def padded_metrics(nodes):
+    """Centres and widths (m) of one axis with two mirrored ghost cells each side."""
+    h = nodes[1:] - nodes[:-1]
+    hp = jnp.concatenate([h[1:2], h[0:1], h, h[-1:], h[-2:-1]])
+    x0, x1 = nodes[0], nodes[-1]
+    xc = 0.5 * (nodes[1:] + nodes[:-1])
+    lo = jnp.stack([x0 - h[0] - 0.5 * h[1], x0 - 0.5 * h[0]])
+    hi = jnp.stack([x1 + 0.5 * h[-1], x1 + h[-1] + 0.5 * h[-2]])
+    return jnp.concatenate([lo, xc, hi]), hp

@@ -1,0 +1,85 @@
+"""Approximate Riemann solvers for the five-equation model.
+
+HLLC (Toro, Spruce & Speares, Shock Waves 4, 1994) with the volume-fraction treatment of
+Johnsen & Colonius (J. Comput. Phys. 219, 2006): the volume fractions are upwinded by the sign
+of the contact speed S* and the face velocity used for ∇·u is S* in the star region. Wave
+speeds are Davis's estimates (SIAM J. Sci. Stat. Comput. 9, 1988). The robust fallback is HLL
+(Harten, Lax & van Leer 1983) wherever the HLLC star state is not ordered or not finite.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+import jax.numpy as jnp
+
+
+class AbstractRiemannSolver(eqx.Module):
+    @abc.abstractmethod
+    def __call__(self, model, qL, qR, axis: int):
+        """Numerical flux through faces normal to velocity component `axis`.
+
+        **Arguments:** `model` the `FluidModel`; `qL`, `qR` primitive face states
+        ``(nvar, *faces)``. **Returns:** ``(flux (nvar, *faces), face velocity (*faces))``
+        with the flux of the volume-fraction rows being ``α u_face``.
+        """
+
+
+def _physical(model, q, axis):
+    rho_k, u, p, alpha = model.split_prim(q)
+    ar = alpha * rho_k
+    rho = jnp.sum(ar, axis=0)
+    un = u[axis]
+    rhoe = model.internal_energy_density(rho_k, alpha, p)
+    rE = rhoe + 0.5 * rho * jnp.sum(u**2, axis=0)
+    U = jnp.concatenate([ar, rho * u, rE[None]], axis=0)
+    mom = rho * u * un
+    mom = mom.at[axis].add(p)
+    F = jnp.concatenate([ar * un, mom, ((rE + p) * un)[None]], axis=0)
+    c = jnp.sqrt(jnp.maximum(model.sound_speed_sq(rho_k, alpha, p), 1e-30))
+    return U, F, rho, un, p, c, u
+
+
+class HLLC(AbstractRiemannSolver):
+    """HLLC with an HLL fallback (see module docstring)."""
+
+    def __call__(self, model, qL, qR, axis: int):
+        nm = model.nm
+        UL, FL, rL, uL, pL, cL, vL = _physical(model, qL, axis)
+        UR, FR, rR, uR, pR, cR, vR = _physical(model, qR, axis)
+        SL = jnp.minimum(uL - cL, uR - cR)
+        SR = jnp.maximum(uL + cL, uR + cR)
+        mL = rL * (SL - uL)
+        mR = rR * (SR - uR)
+        den = mL - mR
+        den = jnp.where(den == 0, 1e-30, den)
+        Ss = (pR - pL + mL * uL - mR * uR) / den
+
+        def star(U, rho, un, p, S, v):
+            dS = S - Ss
+            dS = jnp.where(dS == 0, 1e-30, dS)
+            fac = (S - un) / dS
+            vs = v.at[axis].set(Ss)
+            rE = U[-1]
+            Es = rE + (Ss - un) * (rho * Ss + p / jnp.where(S == un, 1e-30, S - un))
+            return jnp.concatenate([U[:nm] * fac, rho * fac * vs, (fac * Es)[None]], axis=0)
+
+        FsL = FL + SL * (star(UL, rL, uL, pL, SL, vL) - UL)
+        FsR = FR + SR * (star(UR, rR, uR, pR, SR, vR) - UR)
+        F = jnp.where(SL >= 0, FL, jnp.where(Ss >= 0, FsL, jnp.where(SR > 0, FsR, FR)))
+
+        dSLR = jnp.where(SR - SL == 0, 1e-30, SR - SL)
+        Fhll = (SR * FL - SL * FR + SL * SR * (UR - UL)) / dSLR
+        Fhll = jnp.where(SL >= 0, FL, jnp.where(SR <= 0, FR, Fhll))
+        good = (SL <= Ss) & (Ss <= SR) & jnp.all(jnp.isfinite(F), axis=0)
+        F = jnp.where(good, F, Fhll)
+
+        us = jnp.clip(Ss, SL, SR)
+        uf = jnp.where(SL >= 0, uL, jnp.where(SR <= 0, uR, us))
+        if nm > 1:
+            aL = qL[model.i_alpha :]
+            aR = qR[model.i_alpha :]
+            a_up = jnp.where(uf >= 0, aL, aR)
+            F = jnp.concatenate([F, a_up * uf], axis=0)
+        return F, uf

@@ -1,0 +1,264 @@
+"""The semi-discrete fluid operator and its explicit time integration.
+
+Finite volumes with exact metric terms: the update of cell ``i`` is
+``-(A_{i+1/2} F_{i+1/2} - A_{i-1/2} F_{i-1/2}) / V_i`` summed over axes (unsplit), plus the
+geometric pressure source ``p (A_{i+1/2} - A_{i-1/2}) / V_i`` in the radial momentum of
+cylindrical, spherical and axisymmetric grids. Because the source uses the same face areas
+as the fluxes, a uniform state at rest is preserved to round-off in every geometry, including
+at the axis (zero face area there). Time integration is strong-stability-preserving
+Runge–Kutta (Shu & Osher, J. Comput. Phys. 77, 1988; Gottlieb, Shu & Tadmor, SIAM Rev. 43,
+2001) with a CFL time step ``dt = CFL / max Σ_a (|u_a| + c)/Δx_a``.
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import ClassVar
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jax import lax
+
+from .. import results as R
+from ..eos.base import as_leaf
+from ..errors import InputError
+from ..grid import Grid
+from .boundary import pad, padded_metrics
+from .model import FluidModel
+from .reconstruction import MUSCL, AbstractReconstruction
+from .riemann import HLLC, AbstractRiemannSolver
+
+
+class AbstractStepper(eqx.Module):
+    order: eqx.AbstractClassVar[int]
+
+    @abc.abstractmethod
+    def __call__(self, L, U, dt):
+        """Advance `U` by `dt` with the operator `L(U)`."""
+
+
+class ForwardEuler(AbstractStepper):
+    order: ClassVar[int] = 1
+
+    def __call__(self, L, U, dt):
+        return U + dt * L(U)
+
+
+class SSPRK2(AbstractStepper):
+    """Two-stage SSP Runge–Kutta (Heun)."""
+
+    order: ClassVar[int] = 2
+
+    def __call__(self, L, U, dt):
+        U1 = U + dt * L(U)
+        return 0.5 * U + 0.5 * (U1 + dt * L(U1))
+
+
+class SSPRK3(AbstractStepper):
+    """Three-stage third-order SSP Runge–Kutta (Shu & Osher 1988)."""
+
+    order: ClassVar[int] = 3
+
+    def __call__(self, L, U, dt):
+        U1 = U + dt * L(U)
+        U2 = 0.75 * U + 0.25 * (U1 + dt * L(U1))
+        return U / 3.0 + (2.0 / 3.0) * (U2 + dt * L(U2))
+
+
+class FluidState(eqx.Module):
+    """The evolving fluid state.
+
+    **Fields:** `U` conservative variables ``(nvar, *grid)`` (SI); `t` time (s); `step`;
+    `result` a code of :mod:`jaximplode.results`; `fail_cell` flat index of the first bad
+    cell; `fail_step`, `fail_time` when the failure happened.
+    """
+
+    U: jax.Array
+    t: jax.Array
+    step: jax.Array
+    result: jax.Array
+    fail_cell: jax.Array
+    fail_step: jax.Array
+    fail_time: jax.Array
+
+
+class FluidSolver(eqx.Module):
+    """Everything needed to advance the fluid: physics, grid, boundaries and scheme.
+
+    **Arguments:**
+
+    - `model`: the `FluidModel` (materials).
+    - `grid`: the `Grid`.
+    - `boundaries`: per axis a pair ``(low, high)`` of `AbstractBoundary`.
+    - `reconstruction`: default `MUSCL()`; `riemann`: default `HLLC()`; `stepper`: default
+      `SSPRK3()`.
+    - `cfl`: Courant number in (0, 1] (dynamic), default 0.5.
+    - `dt_fixed`: a prescribed time step (s) instead of the CFL one; the CFL number is then
+      checked every step. ``None`` for CFL-adaptive.
+    - `dt_min`: the run stops with `TIME_STEP_COLLAPSE` if dt falls below it (s).
+    """
+
+    model: FluidModel
+    grid: Grid
+    boundaries: tuple
+    reconstruction: AbstractReconstruction = MUSCL()
+    riemann: AbstractRiemannSolver = HLLC()
+    stepper: AbstractStepper = SSPRK3()
+    cfl: jax.Array = eqx.field(converter=as_leaf, default=0.5)
+    dt_fixed: jax.Array | None = None
+    dt_min: float = eqx.field(static=True, default=1e-15)
+
+    def __check_init__(self):
+        if len(self.boundaries) != self.grid.ndim:
+            raise InputError("boundaries", len(self.boundaries), f"{self.grid.ndim} (lo, hi) pairs")
+        if self.model.nd != self.grid.ndim:
+            raise InputError("model.nd", self.model.nd, f"the grid dimension {self.grid.ndim}")
+        try:
+            c = float(self.cfl)
+        except Exception:
+            c = None
+        if c is not None and not (0.0 < c <= 1.0):
+            raise InputError("numerics.cfl", c, "a Courant number in (0, 1]")
+
+    # -- the operator ---------------------------------------------------------------
+    def rhs(self, U, t):
+        """dU/dt, shape of `U`."""
+        model, grid = self.model, self.grid
+        q = model.cons_to_prim(U)
+        vol = grid.volumes()
+        flux_div = jnp.zeros_like(U)
+        div_u = jnp.zeros_like(U[0])
+        for a in range(grid.ndim):
+            ax = a + 1
+            n = grid.shape[a]
+            qp = pad(model, q, ax, self.boundaries[a], t)
+            xc, h = padded_metrics(grid.nodes[a])
+            bshape = [1] * (grid.ndim + 1)
+            bshape[ax] = n + 4
+            # Partial densities α_kρ_k are reconstructed rather than phase densities: the
+            # limiters are 1-homogeneous, so across an interface with uniform ρ_k the face
+            # value is still ρ_k α_face, while round-off in the phase density of trace
+            # materials (α ~ alpha_min) is no longer amplified by the slopes.
+            wL, wR = self.reconstruction(
+                model.to_partial(qp), xc.reshape(bshape), h.reshape(bshape), ax
+            )
+            qL, qR = model.from_partial(wL), model.from_partial(wR)
+            qL, qR = self._positivity_fallback(qL, qR, qp, ax, n)
+            F, uf = jax.named_call(self.riemann, name=f"riemann_axis{a}")(model, qL, qR, a)
+            area = grid.face_areas(a)
+            AF = area[None] * F
+            Au = area * uf
+            flux_div = flux_div + (
+                lax.slice_in_dim(AF, 1, n + 1, axis=ax) - lax.slice_in_dim(AF, 0, n, axis=ax)
+            )
+            div_u = div_u + (
+                lax.slice_in_dim(Au, 1, n + 1, axis=a) - lax.slice_in_dim(Au, 0, n, axis=a)
+            )
+        dU = -flux_div / vol
+        div_u = div_u / vol
+        if grid.radial:
+            a0 = grid.face_areas(0)
+            da = (a0[1:] - a0[:-1]) / vol
+            dU = dU.at[model.i_mom].add(q[model.i_E] * da)
+        if model.nm > 1:
+            rho_k, _, p, alpha = model.split_prim(q)
+            coef = model.divergence_coefficient(rho_k, alpha, p)
+            dU = dU.at[model.i_alpha :].add(coef * div_u)
+        return dU
+
+    def _positivity_fallback(self, qL, qR, qp, ax, n):
+        """First-order face states wherever the reconstructed ones are not admissible."""
+        if self.reconstruction.order == 1:
+            return qL, qR
+        m = self.model
+
+        def bad(q):
+            rho_k, _, p, alpha = m.split_prim(q)
+            return (
+                jnp.any(rho_k <= 0, axis=0)
+                | jnp.any(alpha < 0, axis=0)
+                | jnp.any(alpha > 1, axis=0)
+                | ~jnp.isfinite(p)
+            )
+
+        q0L = lax.slice_in_dim(qp, 1, n + 2, axis=ax)
+        q0R = lax.slice_in_dim(qp, 2, n + 3, axis=ax)
+        b = bad(qL) | bad(qR)
+        return jnp.where(b[None], q0L, qL), jnp.where(b[None], q0R, qR)
+
+    def max_signal_rate(self, U):
+        """max over cells of Σ_a (|u_a| + c)/Δx_a (1/s)."""
+        q = self.model.cons_to_prim(U)
+        c = self.model.sound_speed_prim(q)
+        rate = 0.0
+        for a in range(self.grid.ndim):
+            shape = [1] * self.grid.ndim
+            shape[a] = self.grid.shape[a]
+            h = self.grid.widths(a).reshape(shape)
+            rate = rate + (jnp.abs(q[self.model.i_mom + a]) + c) / h
+        return jnp.max(rate)
+
+    def time_step(self, U):
+        """The CFL time step (s), or `dt_fixed`."""
+        if self.dt_fixed is not None:
+            return jnp.asarray(self.dt_fixed, U.dtype)
+        return self.cfl / self.max_signal_rate(U)
+
+    # -- one step ---------------------------------------------------------------------
+    def init(self, U0, t0=0.0) -> FluidState:
+        z = jnp.asarray(0, jnp.int32)
+        dt = U0.dtype
+        return FluidState(
+            U0, jnp.asarray(t0, dt), z, z, jnp.asarray(-1, jnp.int32), z, jnp.asarray(t0, dt)
+        )
+
+    def step(self, state: FluidState, t1) -> FluidState:
+        """One time step, never beyond `t1`; a failed state is frozen (no-op)."""
+        U = state.U
+        dt_cfl = self.time_step(U)
+        dt = jnp.maximum(jnp.minimum(dt_cfl, t1 - state.t), 0.0)
+        active = (state.result == R.OK) & (dt > 0)
+        dt_eff = jnp.where(active, dt, 0.0)
+        Un = self.stepper(lambda V: self.rhs(V, state.t), U, dt_eff)
+        if self.model.nm > 1:
+            ia = self.model.i_alpha
+            Un = Un.at[ia:].set(jnp.clip(Un[ia:], 0.0, 1.0))
+            # Trace phases may undershoot zero partial density by round-off; the deficit is
+            # far below the conservation tolerance and a negative partial density is flagged.
+            Un = Un.at[: self.model.nm].set(jnp.maximum(Un[: self.model.nm], 0.0))
+        code, cell = self.check(Un, U)
+        if self.dt_fixed is not None:
+            cfl_now = dt * self.max_signal_rate(U)
+            code = jnp.where((code == R.OK) & (cfl_now > 1.0), R.CFL_VIOLATION, code)
+        code = jnp.where(
+            (code == R.OK) & (dt_cfl < self.dt_min) & (t1 - state.t > self.dt_min),
+            R.TIME_STEP_COLLAPSE,
+            code,
+        )
+        fail = active & (code != R.OK)
+        ok = active & ~fail
+        return FluidState(
+            U=jnp.where(ok, Un, U),
+            t=jnp.where(ok, state.t + dt, state.t),
+            step=state.step + ok.astype(jnp.int32),
+            result=jnp.where(fail, code, state.result),
+            fail_cell=jnp.where(fail, cell, state.fail_cell),
+            fail_step=jnp.where(fail, state.step + 1, state.fail_step),
+            fail_time=jnp.where(fail, state.t + dt, state.fail_time),
+        )
+
+    def check(self, Un, U):
+        """``(code, flat cell index)`` of the first problem found in the new state."""
+        m = self.model
+        rho = jnp.sum(Un[: m.nm], axis=0)
+        nanc = ~jnp.all(jnp.isfinite(Un), axis=0)
+        negr = (rho <= 0) | jnp.any(Un[: m.nm] < -1e-6 * rho, axis=0)
+        codes = jnp.where(nanc, R.NAN, jnp.where(negr, R.NEGATIVE_DENSITY, R.OK))
+        if m.nm > 1:
+            a = m.alphas(Un[m.i_alpha :])
+            bada = jnp.any((a < -1e-6) | (a > 1 + 1e-6), axis=0)
+            codes = jnp.where(codes == R.OK, jnp.where(bada, R.VOLUME_FRACTION, R.OK), codes)
+        flat = codes.reshape(-1)
+        idx = jnp.argmax(flat != R.OK)
+        return flat[idx], idx.astype(jnp.int32)

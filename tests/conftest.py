@@ -1,0 +1,18 @@
+"""Strict numerics test environment: x64 on, persistent compilation cache.
+
+x64 is switched on here (never at import of the library). Tests that check float32
+behaviour build float32 arrays explicitly.
+"""
+
+import os
+import pathlib
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+_cache = os.environ.get(
+    "JAXIMPLODE_TEST_CACHE", str(pathlib.Path(__file__).resolve().parent.parent / ".jax_cache")
+)
+jax.config.update("jax_compilation_cache_dir", _cache)
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)

@@ -1,0 +1,1 @@
+"""Independent numpy/scipy reference solutions used by the test-suite to verify the solver."""
