@@ -139,7 +139,13 @@ def run_host(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=float(t1), unit="s", unit_scale=True, desc="fluid", leave=False)
+        bar = tqdm(
+            total=100.0,
+            unit="%",
+            desc="fluid",
+            leave=False,
+            bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
+        )
     try:
         for tgt in targets:
             while float(state.t) < tgt * (1 - 1e-12) and int(state.result) == R.OK:
@@ -152,7 +158,7 @@ def run_host(
                 )
                 hist_chunks.append(jax.tree_util.tree_map(np.asarray, h))
                 if bar is not None:
-                    bar.update(float(state.t) - t_before)
+                    bar.update(100.0 * (float(state.t) - t_before) / float(t1))
                 if float(state.t) == t_before and int(state.result) == R.OK:
                     break
             if int(state.result) != R.OK:

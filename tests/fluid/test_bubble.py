@@ -1,24 +1,18 @@
 """Spherical air-bubble collapse against a Keller–Miksis solution."""
 
 import numpy as np
-import pytest
 
 from tests.fluid.helpers import built, case, run_to
 from tests.reference.keller_miksis import keller_miksis
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="target missed: measured t_min = 101 us vs Keller-Miksis 93.0 us (+8.6 %) with "
-    "Kapila's model at 25 um cells (Allaire's model: the bubble stalls at R = 0.87 R0)",
-)
 def test_bubble_minimum_radius_time_matches_keller_miksis():
-    c = case(
-        "bubble-collapse",
-        grid={"r": {"points": [0.0, 2.0e-3, 20.0e-3], "cells": [80, 60], "ratios": [1.0, 1.04]}},
-        run={"t_end": 110e-6},
-        numerics={"kapila": True},
-    )
+    # The built-in case: 10 um cells over 0-2 mm, progressive to 40 mm, Kapila's model.
+    # Measured (float64): t_min 93.9 us vs 93.0 us (+1.0 %); at 25 um cells +5.4 %, and with
+    # a 20 mm domain +8.6 %. Allaire's model (no K term) stalls at R ~ 0.87 R0: the gas in
+    # mixture cells is not compressed along its own isentrope.
+    c = case("bubble-collapse")
+    assert c["numerics"]["kapila"] is True
     solver, U0, sensors, _ = built(c)
     st, hist = run_to(solver, U0, 110e-6, sensors, block=500)
     assert int(st.result) == 0

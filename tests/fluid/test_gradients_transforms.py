@@ -61,9 +61,10 @@ def test_gradient_of_peak_pressure_matches_central_differences():
 
 
 def test_jit_equals_no_jit_and_vmap_equals_loop():
-    f = lambda r: peak_pressure(r, 1.4)[0]
+    f = lambda r: peak_pressure(r, 1.4, n_blocks=3)[0]
     ratios = jnp.asarray([5.0, 10.0, 20.0])
-    loop = jnp.stack([f(r) for r in ratios])
+    fj = eqx.filter_jit(f)
+    loop = jnp.stack([fj(r) for r in ratios])
     batched = jax.vmap(f)(ratios)
     np.testing.assert_allclose(batched, loop, rtol=1e-12)
     short = lambda r: peak_pressure(r, 1.4, n_blocks=1)[0]
