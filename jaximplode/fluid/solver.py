@@ -187,8 +187,8 @@ class FluidSolver(eqx.Module):
         b = bad(qL) | bad(qR)
         return jnp.where(b[None], q0L, qL), jnp.where(b[None], q0R, qR)
 
-    def max_signal_rate(self, U):
-        """max over cells of Σ_a (|u_a| + c)/Δx_a (1/s)."""
+    def signal_rates(self, U):
+        """Per cell Σ_a (|u_a| + c)/Δx_a (1/s)."""
         q = self.model.cons_to_prim(U)
         c = self.model.sound_speed_prim(q)
         rate = 0.0
@@ -197,7 +197,11 @@ class FluidSolver(eqx.Module):
             shape[a] = self.grid.shape[a]
             h = self.grid.widths(a).reshape(shape)
             rate = rate + (jnp.abs(q[self.model.i_mom + a]) + c) / h
-        return jnp.max(rate)
+        return rate
+
+    def max_signal_rate(self, U):
+        """max over cells of Σ_a (|u_a| + c)/Δx_a (1/s)."""
+        return jnp.max(self.signal_rates(U))
 
     def time_step(self, U):
         """The CFL time step (s), or `dt_fixed`."""
@@ -229,8 +233,12 @@ class FluidSolver(eqx.Module):
             Un = Un.at[: self.model.nm].set(jnp.maximum(Un[: self.model.nm], 0.0))
         code, cell = self.check(Un, U)
         if self.dt_fixed is not None:
-            cfl_now = dt * self.max_signal_rate(U)
-            code = jnp.where((code == R.OK) & (cfl_now > 1.0), R.CFL_VIOLATION, code)
+            # The cause, not its consequence: a CFL number above 1 overrides what the
+            # oversized step then did to the state.
+            rate = self.signal_rates(U).reshape(-1)
+            over = dt * jnp.max(rate) > 1.0
+            code = jnp.where(over, R.CFL_VIOLATION, code)
+            cell = jnp.where(over, jnp.argmax(rate).astype(jnp.int32), cell)
         code = jnp.where(
             (code == R.OK) & (dt_cfl < self.dt_min) & (t1 - state.t > self.dt_min),
             R.TIME_STEP_COLLAPSE,
