@@ -93,7 +93,7 @@ def bench_model(nd, n, dtype, steps, repeats):
     nvar = s.model.nvar
     rate = cells * steps / run_s
     return {
-        "model": "five-equation two-material, MUSCL-minmod, HLLC, SSP-RK3",
+        "model": "five-equation two-material, MUSCL-van Leer, Kapila, HLLC, SSP-RK3",
         "ndim": nd,
         "shape": list(s.grid.shape),
         "cells": cells,

@@ -67,10 +67,10 @@ FLUID_DEFAULTS = {
     "numerics": {
         "cfl": 0.5,
         "reconstruction": "muscl",
-        "limiter": "minmod",
+        "limiter": "van-leer",
         "riemann": "hllc",
         "stepper": "ssprk3",
-        "kapila": False,
+        "kapila": True,
         "alpha_min": 1.0e-6,
         "dt": 0.0,
         "block_steps": 100,

@@ -59,12 +59,13 @@ class FluidModel(eqx.Module):
     - `materials`: tuple of `AbstractEOS`, one per material (``nm >= 1``).
     - `names`: material names (static), used for outputs.
     - `nd`: number of velocity components (static) = grid dimension.
-    - `kapila`: include Kapila's K∇·u term (static, default False, i.e. Allaire's model).
-      With it the mixture sound speed is Wood's, but in this discretisation it went unstable
-      in the strong water expansion of the water–air shock tube (measured: NaN after ~30
-      steps at 200 cells, first and second order alike), so it is opt-in and experimental.
-      Allaire's model keeps p and u uniform across interfaces and is robust here; its
-      mixture sound speed differs from Wood's only inside the diffused interface cells.
+    - `kapila`: include Kapila's K∇·u term (static, default True). It gives Wood's mixture
+      sound speed and lets each phase compress along its own isentrope; without it
+      (Allaire's model) a collapsing bubble stalls at R ≈ 0.87 R0 (tests/fluid/test_bubble.py
+      setting) and a Mie–Grüneisen/air interface advected with the MC limiter went unstable.
+      The K term needs the face velocity of the α equation to be the HLLC star mass flux
+      per unit density (see `jaximplode.fluid.riemann`); with S* alone it blew up in the
+      water–air shock tube.
     - `alpha_eps`: volume fraction (-) below which a phase's density is not trusted and its
       reference density is used in the closure instead (default 1e-12); set well below the
       trace fraction used for initial data (see `jaximplode.fluid.fill`).
@@ -73,7 +74,7 @@ class FluidModel(eqx.Module):
     materials: tuple
     names: tuple = eqx.field(static=True)
     nd: int = eqx.field(static=True)
-    kapila: bool = eqx.field(static=True, default=False)
+    kapila: bool = eqx.field(static=True, default=True)
     alpha_eps: float = eqx.field(static=True, default=1e-12)
 
     def __check_init__(self):

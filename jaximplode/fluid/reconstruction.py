@@ -79,13 +79,11 @@ class FirstOrder(AbstractReconstruction):
 class MUSCL(AbstractReconstruction):
     """Second-order limited linear reconstruction.
 
-    **Arguments:** `limiter` (default `Minmod()`: with van Leer or MC at CFL 0.5 an
-    interface between Mie–Grüneisen water and air advected at uniform (p, u) went unstable
-    (pressure error 0.35 after 64 steps, tests/fluid/test_interface_advection.py setting),
-    while minmod stays at round-off).
+    **Arguments:** `limiter` (default `VanLeer()`; `Minmod()` is the most dissipative and
+    robust, `MonotonizedCentral()` the sharpest).
     """
 
-    limiter: AbstractLimiter = Minmod()
+    limiter: AbstractLimiter = VanLeer()
     num_ghost: ClassVar[int] = 2
     order: ClassVar[int] = 2
 

@@ -2,7 +2,9 @@
 
 HLLC (Toro, Spruce & Speares, Shock Waves 4, 1994) with the volume-fraction treatment of
 Johnsen & Colonius (J. Comput. Phys. 219, 2006): the volume fractions are upwinded by the sign
-of the contact speed S* and the face velocity used for ∇·u is S* in the star region. Wave
+of the contact speed S*, and the face velocity of both the α flux and ∇·u is the star mass
+flux per unit density, fac_K S* with fac_K = (S_K - u_K)/(S_K - S*) (as in MFC, Coralic &
+Colonius, J. Comput. Phys. 274, 2014). Wave
 speeds are Davis's estimates (SIAM J. Sci. Stat. Comput. 9, 1988). The robust fallback is HLL
 (Harten, Lax & van Leer 1983) wherever the HLLC star state is not ordered or not finite.
 """
@@ -75,8 +77,16 @@ class HLLC(AbstractRiemannSolver):
         good = (SL <= Ss) & (Ss <= SR) & jnp.all(jnp.isfinite(F), axis=0)
         F = jnp.where(good, F, Fhll)
 
+        # The face velocity of the volume-fraction flux and of ∇·u is the HLLC star mass flux
+        # per unit density, fac_K S* (Coralic & Colonius 2014; as in MFC): the same
+        # compression the partial densities see, so that each phase density follows its own
+        # compression under Kapila's term. With uniform (p, u), fac_K = 1 and it is u.
         us = jnp.clip(Ss, SL, SR)
-        uf = jnp.where(SL >= 0, uL, jnp.where(SR <= 0, uR, us))
+        facL = (SL - uL) / jnp.where(SL - us == 0, 1e-30, SL - us)
+        facR = (SR - uR) / jnp.where(SR - us == 0, 1e-30, SR - us)
+        ustar = jnp.where(Ss >= 0, facL, facR) * us
+        ustar = jnp.where(good, ustar, us)
+        uf = jnp.where(SL >= 0, uL, jnp.where(SR <= 0, uR, ustar))
         if nm > 1:
             aL = qL[model.i_alpha :]
             aR = qR[model.i_alpha :]

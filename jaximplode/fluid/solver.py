@@ -225,13 +225,14 @@ class FluidSolver(eqx.Module):
         active = (state.result == R.OK) & (dt > 0)
         dt_eff = jnp.where(active, dt, 0.0)
         Un = self.stepper(lambda V: self.rhs(V, state.t), U, dt_eff)
+        code, cell = self.check(Un, U)
         if self.model.nm > 1:
             ia = self.model.i_alpha
+            # Volume fractions are bounded by construction up to round-off; partial
+            # densities of trace phases may undershoot zero by round-off (beyond -1e-6 ρ it
+            # is flagged above). Both are clipped; the mass deficit is round-off.
             Un = Un.at[ia:].set(jnp.clip(Un[ia:], 0.0, 1.0))
-            # Trace phases may undershoot zero partial density by round-off; the deficit is
-            # far below the conservation tolerance and a negative partial density is flagged.
             Un = Un.at[: self.model.nm].set(jnp.maximum(Un[: self.model.nm], 0.0))
-        code, cell = self.check(Un, U)
         if self.dt_fixed is not None:
             # The cause, not its consequence: a CFL number above 1 overrides what the
             # oversized step then did to the state.

@@ -7,10 +7,11 @@ from tests.reference.keller_miksis import keller_miksis
 
 
 def test_bubble_minimum_radius_time_matches_keller_miksis():
-    # The built-in case: 10 um cells over 0-2 mm, progressive to 40 mm, Kapila's model.
-    # Measured (float64): t_min 93.9 us vs 93.0 us (+1.0 %); at 25 um cells +5.4 %, and with
-    # a 20 mm domain +8.6 %. Allaire's model (no K term) stalls at R ~ 0.87 R0: the gas in
-    # mixture cells is not compressed along its own isentrope.
+    # The built-in case: 10 um cells over 0-2 mm, progressive to 40 mm, Kapila's model,
+    # van Leer. Measured (float64): t_min 92.76 us vs 93.01 us (-0.3 %). Allaire's model (no
+    # K term) stalls at R ~ 0.87 R0: the gas in mixture cells is not compressed along its own
+    # isentrope. R is the radius of the gas volume sum(alpha_air dV); the diffused interface
+    # cannot resolve R_min (~60 um, 6 cells), so only the time of the minimum is compared.
     c = case("bubble-collapse")
     assert c["numerics"]["kapila"] is True
     solver, U0, sensors, _ = built(c)

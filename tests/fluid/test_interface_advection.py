@@ -1,11 +1,16 @@
 """An interface advected at uniform (p, u) keeps p and u uniform (Abgrall's criterion)."""
 
 import numpy as np
+import pytest
 
 from tests.fluid.helpers import built, case
 
 
-def test_mg_water_air_interface_keeps_p_u_uniform_over_1000_steps():
+@pytest.mark.parametrize(
+    "limiter, kapila",
+    [("van-leer", True), ("minmod", True), ("mc", True), ("minmod", False), ("van-leer", False)],
+)
+def test_mg_water_air_interface_keeps_p_u_uniform_over_1000_steps(limiter, kapila):
     c = case(
         "sod",
         grid={"x": {"points": [0.0, 1.0], "cells": [100], "ratios": [1.0]}, "cells": 0},
@@ -26,7 +31,7 @@ def test_mg_water_air_interface_keeps_p_u_uniform_over_1000_steps():
             }
         ],
         boundaries={"x_lo": "periodic", "x_hi": "periodic"},
-        numerics={"cfl": 0.5},
+        numerics={"cfl": 0.5, "limiter": limiter, "kapila": kapila},
     )
     solver, U0, _, _ = built(c)
     st = solver.init(U0)

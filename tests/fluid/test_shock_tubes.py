@@ -1,6 +1,7 @@
 """Shock tubes against the exact Riemann solution (tests/reference/exact_riemann.py)."""
 
 import numpy as np
+import pytest
 
 from tests.fluid.helpers import built, case, run_to
 from tests.reference.exact_riemann import SGState, solution, star_state
@@ -26,11 +27,14 @@ def test_sod_l1_density_converges_at_first_order_rate():
     assert err[-1] < 2.5e-3
 
 
-def test_water_air_contact_pressure_velocity_and_no_oscillation():
+@pytest.mark.parametrize("kapila", [True, False])
+def test_water_air_contact_pressure_velocity_and_no_oscillation(kapila):
     left = SGState(1000.0, 0.0, 1e9, 4.4, 6e8)
     right = SGState(50.0, 0.0, 1e5, 1.4, 0.0)
     p_star, u_star = star_state(left, right)
-    solver, U0, _, _ = built(case("water-air-shock-tube", grid={"cells": 400}))
+    solver, U0, _, _ = built(
+        case("water-air-shock-tube", grid={"cells": 400}, numerics={"kapila": kapila})
+    )
     st, _ = run_to(solver, U0, 240e-6)
     m = solver.model
     q = np.asarray(m.cons_to_prim(st.U))
