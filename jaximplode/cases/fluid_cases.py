@@ -10,19 +10,11 @@
 
 from __future__ import annotations
 
+from .fluid_kind import EOS_PARAMS
 from .registry import BuiltinCase, register_case
 
-WATER_MG = {
-    "eos": "mie-gruneisen",
-    "rho0": 1000.0,
-    "C": 1490.0,
-    "S1": 1.79,
-    "S2": 0.0,
-    "S3": 0.0,
-    "gamma0": 0.11,
-    "a": 0.0,
-    "cutoff": 0.0,
-}
+# CASES.md §1: water (Mie–Grüneisen, the EOS defaults) and air (ideal gas), cutoff 0 Pa.
+WATER_MG = {"eos": "mie-gruneisen", **EOS_PARAMS["mie-gruneisen"], "cutoff": 0.0}
 AIR = {"eos": "ideal-gas", "gamma": 1.4, "rho_ref": 1.3, "cutoff": 0.0}
 
 register_case(
