@@ -67,9 +67,12 @@ class HLLC(AbstractRiemannSolver):
             Es = rE + (Ss - un) * (rho * Ss + p / jnp.where(S == un, 1e-30, S - un))
             return jnp.concatenate([U[:nm] * fac, rho * fac * vs, (fac * Es)[None]], axis=0)
 
-        FsL = FL + SL * (star(UL, rL, uL, pL, SL, vL) - UL)
-        FsR = FR + SR * (star(UR, rR, uR, pR, SR, vR) - UR)
-        F = jnp.where(SL >= 0, FL, jnp.where(Ss >= 0, FsL, jnp.where(SR > 0, FsR, FR)))
+        # Only the star state on the side of the contact is needed: select it first.
+        left = Ss >= 0
+        pick = lambda a, b: jnp.where(left, a, b)
+        UK, FK, SK = pick(UL, UR), pick(FL, FR), pick(SL, SR)
+        Fs = FK + SK * (star(UK, pick(rL, rR), pick(uL, uR), pick(pL, pR), SK, pick(vL, vR)) - UK)
+        F = jnp.where(SL >= 0, FL, jnp.where(SR <= 0, FR, Fs))
 
         dSLR = jnp.where(SR - SL == 0, 1e-30, SR - SL)
         Fhll = (SR * FL - SL * FR + SL * SR * (UR - UL)) / dSLR
