@@ -52,3 +52,18 @@ def test_pulse_2d_axisymmetric_normal_incidence_leaves_without_reflection():
     r = _pulse_reflection(g, 1)
     print("2D axisymmetric reflected fraction", r)
     assert r < 0.02
+
+
+def test_pressure_ramp_through_nonreflecting_face_loads_the_domain_quasistatically():
+    """A slow ramp 0.1 -> 2 MPa over 10 acoustic transits, applied through the
+    non-reflecting face, brings a closed water column to the applied pressure."""
+    g = Grid((uniform_nodes(0.0, 1.0, 100),))
+    m = FluidModel((MieGruneisen(),), ("water",), 1)
+    ramp = B.PressureInlet(jnp.asarray([P0, 2e6, 2e6]), jnp.asarray([0.0, 7e-3, 1.0]))
+    s = FluidSolver(m, g, ((B.Wall(), ramp),))
+    x = g.centres(0)
+    q = jnp.stack([jnp.full_like(x, 1000.0), 0 * x, jnp.full_like(x, P0)])
+    st, hist = run_to(s, m.prim_to_cons(q), 9e-3)
+    p = np.asarray(m.cons_to_prim(st.U)[m.i_E])
+    print("wall pressure / applied", p[0] / 2e6)
+    assert abs(p[0] / 2e6 - 1) < 0.01 and abs(p[-1] / 2e6 - 1) < 0.01
