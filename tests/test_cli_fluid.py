@@ -61,3 +61,63 @@ def test_unphysical_run_exits_3_with_diagnosis_and_partial_results(tmp_path, cap
         assert f.attrs["status"] == "unphysical"
         assert "diagnosis" in f["summary"].attrs
         assert f["fields/time"].shape[0] >= 1
+
+
+AXI = """
+kind = "fluid"
+name = "axi-bubble"
+[grid]
+geometry = "axisymmetric"
+[grid.r]
+points = [0.0, 2e-3, 6e-3]
+cells = [10, 4]
+ratios = [1.0, 1.1]
+[grid.z]
+points = [-6e-3, -2e-3, 2e-3, 6e-3]
+cells = [4, 20, 4]
+ratios = [0.9, 1.0, 1.1]
+[materials.water]
+eos = "mie-gruneisen"
+[materials.air]
+eos = "ideal-gas"
+gamma = 1.4
+[initial]
+material = "water"
+density = 1000.0
+pressure = 1e6
+velocity = [0.0, 0.0]
+[[regions]]
+shape = "sphere"
+centre = [0.0, 0.0]
+radius = 1e-3
+material = "air"
+density = 1.2
+pressure = 1e5
+velocity = [0.0, 0.0]
+[boundaries]
+r_hi = "nonreflecting"
+z_lo = "nonreflecting"
+z_hi = "nonreflecting"
+far_pressure = 1e6
+[run]
+t_end = 1e-6
+snapshots = 2
+[sensors]
+wall = [0.0, 1.5e-3]
+"""
+
+
+def test_axisymmetric_case_file(tmp_path):
+    path = tmp_path / "axi.toml"
+    path.write_text(AXI)
+    out = tmp_path / "axi"
+    assert main(["run", str(path), "--out", str(out), "--no-progress"]) == 0
+    with h5py.File(out / "results.h5") as f:
+        assert f.attrs["status"] == "done"
+        assert f["fields/pressure"].shape == (3, 14, 28)
+        assert f["fields/velocity"].shape == (3, 14, 28, 2)
+        assert set(f["fields/coords"]) == {"r", "z"}
+        # The bubble is drawn exactly: gas volume = 4/3 pi R^3 (inscribed 512-gon).
+        v = f["totals/volume_air"][0]
+        assert abs(v / (4 / 3 * np.pi * 1e-9) - 1) < 1e-3
+    assert (out / "fields.png").exists()

@@ -206,6 +206,7 @@ def _polygon_fraction(grid: Grid, poly):
             total = total + on * integ * dy
         return carry + total, None
 
+    poly = jnp.asarray(poly, X.dtype)
     edges = jnp.stack([poly, jnp.roll(poly, -1, axis=0)], axis=1)
     Q, _ = jax.lax.scan(edge_q, jnp.zeros((X.shape[0], Y.shape[0]), X.dtype), edges)
     area = Q[1:, 1:] - Q[:-1, 1:] - Q[1:, :-1] + Q[:-1, :-1]
