@@ -41,12 +41,28 @@ def _flip_normal(model, g, axis):
 
 
 class Wall(AbstractBoundary):
-    """Rigid reflecting wall."""
+    """Rigid reflecting wall, at rest or moving normal to itself.
+
+    **Arguments:** `velocity` (m/s), the wall's normal velocity along the axis (positive
+    towards +x whichever face it is), a scalar or values at `times` (s). The wall stays at
+    its grid face (the small-displacement, acoustic approximation): the ghost state mirrors
+    the velocity about the wall's, so the face Riemann problem has u* = velocity.
+    """
+
+    velocity: object = eqx.field(converter=as_leaf, default=0.0)
+    times: object = eqx.field(converter=as_leaf, default=())
+
+    def velocity_at(self, t):
+        if self.times.size == 0:
+            return self.velocity
+        return jnp.interp(t, self.times, self.velocity)
 
     def ghosts(self, model, q, axis, side, t):
         n = q.shape[axis]
         g = _sl(q, 0, 2, axis) if side == 0 else _sl(q, n - 2, n, axis)
-        return _flip_normal(model, jnp.flip(g, axis=axis), axis)
+        g = _flip_normal(model, jnp.flip(g, axis=axis), axis)
+        iu = model.i_mom + axis - 1
+        return g.at[iu].add(2.0 * self.velocity_at(t))
 
 
 class Symmetry(Wall):

@@ -67,3 +67,20 @@ def test_pressure_ramp_through_nonreflecting_face_loads_the_domain_quasistatical
     p = np.asarray(m.cons_to_prim(st.U)[m.i_E])
     print("wall pressure / applied", p[0] / 2e6)
     assert abs(p[0] / 2e6 - 1) < 0.01 and abs(p[-1] / 2e6 - 1) < 0.01
+
+
+def test_wall_driven_into_water_gives_rho_c_w():
+    """Piston at speed w into water at rest: p - p0 = rho0 Us w with Us = C + S1 w
+    (the acoustic limit rho0 c w)."""
+    w = 1.0
+    g = Grid((uniform_nodes(0.0, 1.0, 200),))
+    m = FluidModel((MieGruneisen(),), ("water",), 1)
+    s = FluidSolver(m, g, ((B.Wall(velocity=w), B.Characteristic(P0)),))
+    x = g.centres(0)
+    q = jnp.stack([jnp.full_like(x, 1000.0), 0 * x, jnp.full_like(x, P0)])
+    st, _ = run_to(s, m.prim_to_cons(q), 0.4 / 1490.0)
+    p = np.asarray(m.cons_to_prim(st.U)[m.i_E])
+    dp = np.median(p[5:100]) - P0
+    print("p - p0 =", dp, "rho c w =", 1000 * 1490 * w)
+    assert abs(dp / (1000 * 1490 * w) - 1) < 0.02
+    assert abs(dp / (1000 * (1490 + 1.79 * w) * w) - 1) < 0.005
