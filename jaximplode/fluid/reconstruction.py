@@ -91,8 +91,11 @@ class MUSCL(AbstractReconstruction):
         n = q.shape[axis] - 4
         qm, qc, qp = _sl(q, 0, n + 2, axis), _sl(q, 1, n + 3, axis), _sl(q, 2, n + 4, axis)
         xm, x0, xp = _sl(xc, 0, n + 2, axis), _sl(xc, 1, n + 3, axis), _sl(xc, 2, n + 4, axis)
-        slope = self.limiter((qc - qm) / (x0 - xm), (qp - qc) / (xp - x0))
-        half = 0.5 * _sl(h, 1, n + 3, axis) * slope
+        # The limiters are 1-homogeneous, so the half-cell increment h/2 L(Δ-/d-, Δ+/d+) is
+        # L(Δ- w-, Δ+ w+) with the geometric weights w± = h/(2 d±) computed once per axis
+        # (multiplications instead of divisions on every variable).
+        hh = 0.5 * _sl(h, 1, n + 3, axis)
+        half = self.limiter((qc - qm) * (hh / (x0 - xm)), (qp - qc) * (hh / (xp - x0)))
         right_face = qc + half
         left_face = qc - half
         return _sl(right_face, 0, n + 1, axis), _sl(left_face, 1, n + 2, axis)

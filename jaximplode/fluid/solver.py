@@ -97,6 +97,12 @@ class FluidSolver(eqx.Module):
     - `dt_fixed`: a prescribed time step (s) instead of the CFL one; the CFL number is then
       checked every step. ``None`` for CFL-adaptive.
     - `dt_min`: the run stops with `TIME_STEP_COLLAPSE` if dt falls below it (s).
+    - `positivity_fallback`: revert to first-order face states where a reconstructed one
+      is inadmissible (static, default True). Partial densities and volume fractions are
+      limited separately, so a trace phase's face density α_kρ_k/α_k can reach zero (its
+      partial density is clipped at zero after a step); measured: without the fallback the
+      wall-bounded bubble of tests/fluid/test_uniform_conservation.py fails at step 24.
+      Turning it off saves about 25 % of a step.
     """
 
     model: FluidModel
@@ -108,6 +114,7 @@ class FluidSolver(eqx.Module):
     cfl: jax.Array = eqx.field(converter=as_leaf, default=0.5)
     dt_fixed: jax.Array | None = None
     dt_min: float = eqx.field(static=True, default=1e-15)
+    positivity_fallback: bool = eqx.field(static=True, default=True)
 
     def __check_init__(self):
         if len(self.boundaries) != self.grid.ndim:
@@ -169,7 +176,7 @@ class FluidSolver(eqx.Module):
 
     def _positivity_fallback(self, qL, qR, qp, ax, n):
         """First-order face states wherever the reconstructed ones are not admissible."""
-        if self.reconstruction.order == 1:
+        if self.reconstruction.order == 1 or not self.positivity_fallback:
             return qL, qR
         m = self.model
 

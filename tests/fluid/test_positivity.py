@@ -62,3 +62,29 @@ def test_water_pulled_apart_cavitates_at_the_cutoff_without_failing():
     # Acoustic estimate p0 - rho c u = 1e5 - 1000*1490*20 < 0: the cutoff must hold it at 0.
     assert p.min() >= 0.0
     assert hist["sensors"][:, 0].min() == 0.0
+
+
+def test_positivity_fallback_is_needed_and_harmless():
+    import dataclasses
+
+    c = case("water-air-shock-tube", grid={"cells": 100})
+    solver, U0, _, _ = built(c)
+    off = dataclasses.replace(solver, positivity_fallback=False)
+    a, _ = run_to(solver, U0, 5e-5)
+    b, _ = run_to(off, U0, 5e-5)
+    assert int(a.result) == 0 and int(b.result) == 0
+    # Where nothing is inadmissible the fallback changes nothing.
+    np.testing.assert_allclose(np.asarray(a.U), np.asarray(b.U), rtol=1e-12, atol=1e-9)
+    # A wall-bounded air bubble at 5 bar in 1 bar water needs it (trace phase densities).
+    from tests.fluid.test_uniform_conservation import _grid, _solver, _state
+
+    s = _solver(_grid("planar", 1))
+    U = _state(s, bubble=True)
+    from jaximplode.simulate import advance
+
+    sens = __import__("jaximplode").Sensors(np.zeros((0, 1)))
+    with_fb, _ = advance(s, s.init(U), np.inf, sens, 30)
+    s_off = dataclasses.replace(s, positivity_fallback=False)
+    without, _ = advance(s_off, s_off.init(U), np.inf, sens, 30)
+    assert int(with_fb.result) == 0
+    assert int(without.result) != 0
