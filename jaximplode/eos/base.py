@@ -71,6 +71,18 @@ class AbstractEOS(eqx.Module):
         return jnp.sqrt(jnp.maximum(self.sound_speed_sq(rho, p), 0.0))
 
 
+def check_positive(owner, name: str, value, *, minimum=0.0, accepted=None):
+    """Raise `InputError` if a concrete `value` is not > `minimum` (traced values pass)."""
+    from ..errors import InputError
+
+    try:
+        v = float(value)
+    except Exception:  # traced or batched: checked by the host-side case builder instead
+        return
+    if not v > minimum:
+        raise InputError(f"{type(owner).__name__}.{name}", v, accepted or f"> {minimum}")
+
+
 def as_leaf(x) -> jax.Array:
     """A float array leaf that follows the default dtype (float32 unless x64 is on)."""
     return jnp.asarray(x, dtype=float)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import equinox as eqx
 
 from .._custom_types import Array
-from .base import AbstractEOS, as_leaf
+from .base import AbstractEOS, as_leaf, check_positive
 
 
 class IdealGas(AbstractEOS):
@@ -21,6 +21,9 @@ class IdealGas(AbstractEOS):
     gamma: Array = eqx.field(converter=as_leaf)
     rho_ref: Array = eqx.field(converter=as_leaf, default=1.3)
     p_cut: Array = eqx.field(converter=as_leaf, default=0.0)
+
+    def __check_init__(self):
+        check_positive(self, "gamma", self.gamma, minimum=1.0)
 
     def ref_pressure(self, rho):
         return 0.0 * rho

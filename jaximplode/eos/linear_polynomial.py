@@ -12,7 +12,7 @@ from __future__ import annotations
 import equinox as eqx
 
 from .._custom_types import Array
-from .base import AbstractEOS, as_leaf
+from .base import AbstractEOS, as_leaf, check_positive
 
 
 class LinearPolynomial(AbstractEOS):
@@ -28,6 +28,9 @@ class LinearPolynomial(AbstractEOS):
     c5: Array = eqx.field(converter=as_leaf, default=0.0)
     c6: Array = eqx.field(converter=as_leaf, default=0.0)
     p_cut: Array = eqx.field(converter=as_leaf, default=0.0)
+
+    def __check_init__(self):
+        check_positive(self, "rho0", self.rho0, minimum=0.0)
 
     @property
     def rho_ref(self):

@@ -18,7 +18,7 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from .._custom_types import Array
-from .base import AbstractEOS, as_leaf
+from .base import AbstractEOS, as_leaf, check_positive
 
 
 class MieGruneisen(AbstractEOS):
@@ -43,6 +43,11 @@ class MieGruneisen(AbstractEOS):
     gamma0: Array = eqx.field(converter=as_leaf, default=0.11)
     a: Array = eqx.field(converter=as_leaf, default=0.0)
     p_cut: Array = eqx.field(converter=as_leaf, default=0.0)
+
+    def __check_init__(self):
+        check_positive(self, "rho0", self.rho0, minimum=0.0)
+        check_positive(self, "C", self.C, minimum=0.0)
+        check_positive(self, "gamma0", self.gamma0, minimum=0.0)
 
     @property
     def rho_ref(self):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import equinox as eqx
 
 from .._custom_types import Array
-from .base import AbstractEOS, as_leaf
+from .base import AbstractEOS, as_leaf, check_positive
 
 
 class StiffenedGas(AbstractEOS):
@@ -27,6 +27,9 @@ class StiffenedGas(AbstractEOS):
     p_inf: Array = eqx.field(converter=as_leaf)
     rho_ref: Array = eqx.field(converter=as_leaf, default=1000.0)
     p_cut: Array = eqx.field(converter=as_leaf, default=0.0)
+
+    def __check_init__(self):
+        check_positive(self, "gamma", self.gamma, minimum=1.0)
 
     def ref_pressure(self, rho):
         return 0.0 * rho - self.gamma * self.p_inf

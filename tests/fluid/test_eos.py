@@ -105,3 +105,25 @@ def test_bad_eos_constants_name_the_field(spec, field):
         build_material("m", spec)
     assert e.value.field == field
     assert field in str(e.value)
+
+
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda: IdealGas(1.0), "IdealGas.gamma"),
+        (lambda: StiffenedGas(0.5, 1e8), "StiffenedGas.gamma"),
+        (lambda: MieGruneisen(rho0=-1.0), "MieGruneisen.rho0"),
+        (lambda: MieGruneisen(C=0.0), "MieGruneisen.C"),
+        (lambda: LinearPolynomial(rho0=0.0), "LinearPolynomial.rho0"),
+    ],
+)
+def test_bad_constants_in_the_python_api(make, field):
+    with pytest.raises(InputError) as e:
+        make()
+    assert e.value.field == field
+
+
+def test_eos_constants_can_be_batched():
+    g = jnp.asarray([1.3, 1.4, 1.67])
+    p = jax.vmap(lambda g: IdealGas(g).pressure(jnp.asarray(1.0), jnp.asarray(1.0)))(g)
+    np.testing.assert_allclose(p, g - 1.0)
