@@ -1,0 +1,381 @@
+"""The ``shell`` case kind: structure-only collapse-pressure prediction of a sealed tube.
+
+A case is a nested dict (a TOML file resolved against :data:`SHELL_DEFAULTS`). Host side only:
+:func:`validate` checks it before any compile (raising :class:`jaximplode.errors.InputError`
+that names the field), :func:`build_model` turns it into a
+:class:`jaximplode.shell.ShellModel`, and :func:`collapse` runs
+:func:`jaximplode.shell.predict_collapse` and returns a JSON-ready dict. Units SI.
+
+The ``solver`` section sizes the volume-controlled ramp of the predictor (see
+:func:`jaximplode.shell.ramp_settings`): fast to ``fast_fraction`` of the reference pressure in
+``fast_periods`` lowest-mode periods, then to ``overshoot`` of it in ``slow_periods`` more. The
+defaults keep the specimen under a minute on two CPU cores; a slower ramp moves the predicted
+limit down towards the quasi-static value (e.g. ``fast_fraction = 0.85``, ``overshoot = 1.2``
+gave 2.20 MPa instead of 2.27 MPa for the specimen).
+
+Material numbers set to 0 take the value of the named CASES.md material (``Al6061-T6`` or
+``Ti-6Al-4V``; the tangent modulus then follows the CASES.md rule). The built-in case
+``specimen`` is the CASES.md validation tube (38.1 mm OD x 0.87 mm x 302 mm Al 6061-T6, ovality
+0.01 %, eccentricity 2.53 %, air at 1 atm inside).
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+import warnings
+
+import numpy as np
+
+from jaximplode.cases.registry import BuiltinCase, CaseKind, register_case, register_kind
+from jaximplode.errors import InputError
+
+__all__ = ["SHELL_DEFAULTS", "validate", "build_model", "collapse", "resolved_material"]
+
+SHELL_DEFAULTS: dict = {
+    "kind": "shell",
+    "description": "",
+    "tube": {"outer_diameter": 0.0381, "thickness": 0.00087, "length": 0.302},
+    "material": {
+        "name": "Al6061-T6",
+        "E": 0.0,
+        "nu": 0.0,
+        "rho": 0.0,
+        "yield_stress": 0.0,
+        "tangent_modulus": 0.0,
+        "beta": 0.0,
+        "cowper_symonds_C": 0.0,
+        "cowper_symonds_P": 0.0,
+        "elastic": False,
+    },
+    "imperfections": {"ovality": 0.0, "eccentricity": 0.0, "modes": []},
+    "ends": {"condition": "free", "rotation": "pinned", "cap_mass": 0.0},
+    "mesh": {"n_theta": 32, "n_z": 17, "n_zeta": 5},
+    "load": {"internal_pressure": 101325.0, "gas_gamma": 1.4},
+    "solver": {
+        "dtype": "float64",
+        "fast_periods": 3.0,
+        "fast_fraction": 0.7,
+        "slow_periods": 10.0,
+        "overshoot": 1.3,
+        "damping_ratio": 0.1,
+        "max_ramps": 1.5,
+        "linear_buckling": True,
+        "contact": False,
+    },
+}
+
+
+def _get(case, path):
+    d = case
+    for k in path.split("."):
+        d = d[k]
+    return d
+
+
+def resolved_material(case) -> dict:
+    """The material numbers, zeros replaced by the named material's values."""
+    from jaximplode.shell.material import library_material, tangent_modulus_rule
+
+    m = case["material"]
+    lib = library_material(str(m.get("name", "Al6061-T6")))
+    out = {}
+    for k in ("E", "nu", "rho", "yield_stress"):
+        v = float(m.get(k, 0.0))
+        out[k] = v if v != 0.0 else lib[k]
+    Et = float(m.get("tangent_modulus", 0.0))
+    if Et == 0.0:
+        Et = tangent_modulus_rule(out["E"], out["yield_stress"], lib["uts"], lib["eu"])
+    out["tangent_modulus"] = Et
+    out["beta"] = float(m.get("beta", 0.0))
+    out["cowper_symonds_C"] = float(m.get("cowper_symonds_C", 0.0))
+    out["cowper_symonds_P"] = float(m.get("cowper_symonds_P", 0.0))
+    out["elastic"] = bool(m.get("elastic", False))
+    return out
+
+
+def _geometry(case):
+    t = float(case["tube"]["thickness"])
+    D = float(case["tube"]["outer_diameter"])
+    return (D - t) / 2.0, t, float(case["tube"]["length"])
+
+
+def _modes(case):
+    out = []
+    for i, md in enumerate(case["imperfections"].get("modes", []) or []):
+        try:
+            out.append(
+                (
+                    int(md["n"]),
+                    int(md.get("m", 1)),
+                    float(md["amplitude"]),
+                    float(md.get("phase", 0.0)),
+                )
+            )
+        except (KeyError, TypeError, ValueError) as e:
+            raise InputError(
+                f"imperfections.modes[{i}]", md, "a table {n, m, amplitude (m), phase (rad)}"
+            ) from e
+    return out
+
+
+def _check_positive(case, path):
+    v = _get(case, path)
+    if not isinstance(v, (int, float)) or not v > 0:
+        raise InputError(path, v, "> 0")
+
+
+def validate(case: dict) -> None:
+    """Check a shell case; raise :class:`InputError` naming the field, warn on thick walls."""
+    for p in ("tube.thickness", "tube.outer_diameter", "tube.length"):
+        _check_positive(case, p)
+    R, t, L = _geometry(case)
+    if R <= t / 2:
+        raise InputError(
+            "tube.outer_diameter", case["tube"]["outer_diameter"], f"> 2 x thickness = {2 * t} m"
+        )
+    if t / R > 0.1:
+        warnings.warn(
+            f"tube.thickness = {t} m gives t/R = {t / R:.3f}, above the thin-shell range "
+            "(t/R <= 0.1): Kirchhoff shell results lose accuracy",
+            UserWarning,
+            stacklevel=2,
+        )
+    mat = resolved_material(case)
+    if not (mat["E"] > 0):
+        raise InputError("material.E", mat["E"], "> 0 Pa")
+    if not (-1.0 < mat["nu"] < 0.5):
+        raise InputError("material.nu", mat["nu"], "a value in (-1, 0.5)")
+    if not (mat["rho"] > 0):
+        raise InputError("material.rho", mat["rho"], "> 0 kg/m^3")
+    if not (mat["yield_stress"] > 0):
+        raise InputError("material.yield_stress", mat["yield_stress"], "> 0 Pa")
+    if not (0 <= mat["tangent_modulus"] < mat["E"]):
+        raise InputError(
+            "material.tangent_modulus", mat["tangent_modulus"], f"0 <= Et < E = {mat['E']} Pa"
+        )
+    if not (0.0 <= mat["beta"] <= 1.0):
+        raise InputError("material.beta", mat["beta"], "a value in [0, 1]")
+    cs_c, cs_p = mat["cowper_symonds_C"], mat["cowper_symonds_P"]
+    if (cs_c != 0.0 or cs_p != 0.0) and not (cs_c > 0 and cs_p > 0):
+        raise InputError(
+            "material.cowper_symonds_C",
+            cs_c,
+            "both C > 0 (1/s) and P > 0, or both 0 (rate independent)",
+        )
+    imp = case["imperfections"]
+    ov, ecc = float(imp["ovality"]), float(imp["eccentricity"])
+    if not (0.0 <= ov < 1.0):
+        raise InputError("imperfections.ovality", ov, "a value in [0, 1)")
+    if not (0.0 <= ecc < 1.0):
+        raise InputError("imperfections.eccentricity", ecc, "a value in [0, 1)")
+    modes = _modes(case)
+    for i, (n, m, _, _) in enumerate(modes):
+        if n < 0 or m < 0:
+            raise InputError(f"imperfections.modes[{i}]", imp["modes"][i], "n >= 0 and m >= 0")
+    _check_self_intersection(case, R, t, L, ov, ecc, modes)
+    ends = case["ends"]
+    if ends["condition"] not in ("free", "held"):
+        raise InputError("ends.condition", ends["condition"], '"free" or "held"')
+    if ends.get("rotation", "pinned") not in ("pinned", "clamped"):
+        raise InputError("ends.rotation", ends["rotation"], '"pinned" or "clamped"')
+    mesh = case["mesh"]
+    nt, nz = mesh["n_theta"], mesh["n_z"]
+    if not isinstance(nt, int) or nt < 16:
+        raise InputError("mesh.n_theta", nt, "an integer >= 16")
+    if not isinstance(nz, int) or nz < 5:
+        raise InputError("mesh.n_z", nz, "an integer >= 5")
+    if not isinstance(mesh.get("n_zeta", 5), int) or mesh.get("n_zeta", 5) < 5:
+        raise InputError("mesh.n_zeta", mesh.get("n_zeta"), "an integer >= 5")
+    # the lobe count the mesh must resolve: von Mises' n and any imperfection harmonic
+    from jaximplode.shell.buckling import von_mises_minimum
+
+    _, n_vm = von_mises_minimum(mat["E"], mat["nu"], R, t, L)
+    n_need = max([n_vm] + [n for n, _, a, _ in modes if a != 0.0])
+    if nt < 8 * n_need:
+        raise InputError(
+            "mesh.n_theta", nt, f">= {8 * n_need} (8 nodes per wave for n = {n_need} lobes)"
+        )
+    m_need = max([1] + [m for _, m, a, _ in modes if a != 0.0])
+    if nz < 4 * m_need + 1:
+        raise InputError("mesh.n_z", nz, f">= {4 * m_need + 1} for m = {m_need} half-waves")
+    if float(case["load"]["internal_pressure"]) < 0:
+        raise InputError("load.internal_pressure", case["load"]["internal_pressure"], ">= 0 Pa")
+    if not float(case["load"]["gas_gamma"]) > 1.0:
+        raise InputError("load.gas_gamma", case["load"]["gas_gamma"], "> 1")
+    if case["solver"]["dtype"] not in ("float32", "float64"):
+        raise InputError("solver.dtype", case["solver"]["dtype"], '"float32" or "float64"')
+
+
+def _check_self_intersection(case, R, t, L, ov, ecc, modes):
+    """The imperfect wall must stay a simple closed curve in every section, with a radius of
+    curvature above half the local thickness (otherwise its inner face crosses itself)."""
+    th = np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False)
+    zs = np.linspace(0.0, L, 41)
+    tt = t * (1.0 + ecc * np.cos(th))
+    for z in zs:
+        w = ov * R * np.cos(2 * th) * np.sin(np.pi * z / L)
+        for n, m, a, ph in modes:
+            w = w + a * np.cos(n * (th - ph)) * (np.sin(m * np.pi * z / L) if m > 0 else 1.0)
+        r = R + w
+        field = "imperfections.modes" if modes else "imperfections.ovality"
+        if np.min(r - tt / 2) <= 0:
+            raise InputError(
+                field,
+                case["imperfections"].get("modes") if modes else ov,
+                "amplitudes that keep the inner wall off the axis (r > t/2)",
+            )
+        dr = np.gradient(r, th)
+        d2r = np.gradient(dr, th)
+        k = (r**2 + 2 * dr**2 - r * d2r) / (r**2 + dr**2) ** 1.5  # signed curvature
+        if np.min(k) < 0 and np.min(1.0 / np.abs(k[k < 0])) < tt[k < 0].max() / 2:
+            raise InputError(
+                field,
+                case["imperfections"].get("modes") if modes else ov,
+                "amplitudes that do not make the wall fold over itself",
+            )
+        if np.max(k) > 2.0 / np.min(tt):
+            raise InputError(
+                field,
+                case["imperfections"].get("modes") if modes else ov,
+                "amplitudes giving a radius of curvature above t/2 everywhere",
+            )
+
+
+def build_model(case: dict, *, contact=None):
+    """The :class:`~jaximplode.shell.ShellModel` of a validated case."""
+    import jax.numpy as jnp
+
+    from jaximplode.shell.material import J2PlaneStress
+    from jaximplode.shell.model import make_cylinder
+
+    R, t, L = _geometry(case)
+    mat = resolved_material(case)
+    dtype = jnp.float64 if case["solver"]["dtype"] == "float64" else jnp.float32
+    rate = mat["cowper_symonds_C"] > 0
+    material = J2PlaneStress(
+        mat["E"],
+        mat["nu"],
+        mat["rho"],
+        mat["yield_stress"],
+        mat["tangent_modulus"],
+        mat["beta"],
+        mat["cowper_symonds_C"] if rate else 1.0,
+        mat["cowper_symonds_P"] if rate else 1.0,
+        rate_dependent=rate,
+        elastic=mat["elastic"],
+        dtype=dtype,
+    )
+    imp = case["imperfections"]
+    contact = bool(case["solver"]["contact"]) if contact is None else contact
+    return make_cylinder(
+        R,
+        L,
+        t,
+        material,
+        case["mesh"]["n_theta"],
+        case["mesh"]["n_z"],
+        ovality=imp["ovality"],
+        eccentricity=imp["eccentricity"],
+        modes=_modes(case),
+        end_axial=case["ends"]["condition"],
+        end_rotation=case["ends"].get("rotation", "pinned"),
+        contact=contact,
+        gas_pressure=case["load"]["internal_pressure"],
+        gas_gamma=case["load"]["gas_gamma"],
+        cap_mass=case["ends"].get("cap_mass", 0.0),
+        n_zeta=case["mesh"].get("n_zeta", 5),
+        dtype=dtype,
+    )
+
+
+def collapse(case: dict) -> dict:
+    """Structure-only collapse prediction of a shell case, as a JSON-ready dict:
+    ``collapse_pressure_Pa`` (external overpressure over the initial internal pressure at the
+    limit point), ``lobes``, ``buckling_pressure_linear_Pa`` and its ``lobes``, von Mises'
+    closed form, ``collapsed`` (whether the pressure fell past a peak), ``wall_time_s``."""
+    import jax
+
+    from jaximplode.shell.buckling import von_mises_minimum
+    from jaximplode.shell.collapse import predict_collapse
+
+    t0 = time.perf_counter()
+    validate(case)
+    x64 = case["solver"]["dtype"] == "float64"
+    ctx = jax.enable_x64(True) if x64 else _nullcontext()
+    with ctx:
+        model = build_model(case)
+        s = case["solver"]
+        res = predict_collapse(
+            model,
+            ramp=dict(
+                fast_periods=s["fast_periods"],
+                slow_periods=s["slow_periods"],
+                fast_fraction=s["fast_fraction"],
+                overshoot=s["overshoot"],
+                damping_ratio=s["damping_ratio"],
+            ),
+            max_ramps=s["max_ramps"],
+            linear=bool(s["linear_buckling"]),
+        )
+    R, t, L = _geometry(case)
+    mat = resolved_material(case)
+    p_vm, n_vm = von_mises_minimum(mat["E"], mat["nu"], R, t, L)
+    return {
+        "collapse_pressure_Pa": res.collapse_pressure,
+        "collapse_pressure_absolute_Pa": res.collapse_pressure_absolute,
+        "lobes": res.lobes,
+        "collapsed": res.collapsed,
+        "buckling_pressure_linear_Pa": res.buckling_pressure_linear,
+        "buckling_lobes_linear": res.buckling_lobes_linear,
+        "von_mises_pressure_Pa": p_vm,
+        "von_mises_lobes": n_vm,
+        "mesh": [case["mesh"]["n_theta"], case["mesh"]["n_z"]],
+        "dtype": case["solver"]["dtype"],
+        "steps": res.steps,
+        "wall_time_s": time.perf_counter() - t0,
+    }
+
+
+class _nullcontext:
+    def __enter__(self):
+        return None
+
+    def __exit__(self, *a):
+        return False
+
+
+def _with(overrides: dict) -> dict:
+    out = copy.deepcopy(SHELL_DEFAULTS)
+    for sec, vals in overrides.items():
+        if isinstance(vals, dict):
+            out[sec].update(vals)
+        else:
+            out[sec] = vals
+    return out
+
+
+SHELL_KIND = register_kind(
+    CaseKind(
+        name="shell",
+        defaults=SHELL_DEFAULTS,
+        collapse=collapse,
+        validate=validate,
+        open_keys=("imperfections.modes",),
+    )
+)
+
+SPECIMEN = register_case(
+    BuiltinCase(
+        name="specimen",
+        description="CASES.md validation tube alone (38.1 x 0.87 x 302 mm Al 6061-T6, "
+        "ovality 0.01 %, eccentricity 2.53 %): collapse pressure and lobes",
+        kind="shell",
+        overrides={
+            "description": "CASES.md validation specimen, structure only",
+            "tube": {"outer_diameter": 0.0381, "thickness": 0.00087, "length": 0.302},
+            "material": {"name": "Al6061-T6"},
+            "imperfections": {"ovality": 1.0e-4, "eccentricity": 0.0253},
+        },
+    )
+)

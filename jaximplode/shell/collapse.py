@@ -1,0 +1,273 @@
+"""Collapse-pressure predictor: a quasi-static, volume-controlled dynamic-relaxation run.
+
+The tube is loaded by a stiff enclosing liquid whose volume is withdrawn at a steady rate,
+``p = p0 + k (V - V_target(t))`` (:class:`~jaximplode.shell.dynamics.VolumeControl`), while
+mass-proportional damping (Underwood 1983, "Dynamic relaxation", in *Computational Methods
+for Transient Analysis*) removes the dynamic response. Like an arc-length method (Riks 1979,
+Crisfield 1981), volume control passes the limit point: past it the pressure the tube can carry
+falls, and the largest pressure seen is the collapse (limit) pressure. The liquid is about
+four times softer than the tube's breathing stiffness ``E t / (2 R V0)``, so it never governs
+the time step and its compliance only slows the ramp. This is also the physical loading of a
+collapse test in a liquid-filled vessel.
+
+The run is a fixed number of explicit steps; the peak pressure is a max over a smooth
+trajectory, so it is differentiable almost everywhere (forward mode through the scan, see
+:func:`peak_pressure`), which is the differentiable definition of the collapse pressure used for
+design gradients. The host driver :func:`predict_collapse` runs the same steps in chunks and
+stops once the pressure has dropped well below its peak.
+
+The lobe count is the dominant harmonic ``n >= 2`` of the radial displacement of the
+mid-length cross-section after collapse.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaximplode.shell.buckling import (
+    linear_buckling,
+    ring_buckling_pressure,
+    ring_flexural_frequency,
+    von_mises_minimum,
+)
+from jaximplode.shell.dynamics import ShellState, VolumeControl, init_state, simulate
+from jaximplode.shell.model import ShellModel
+
+__all__ = [
+    "CollapseResult",
+    "RampSettings",
+    "ramp_settings",
+    "predict_collapse",
+    "peak_pressure",
+    "lobe_spectrum",
+    "lobe_count",
+]
+
+
+def lobe_spectrum(model: ShellModel, x, j=None):
+    """Amplitudes (m) of the harmonics ``n = 0 .. n_theta/2`` of the radial displacement of
+    cross-section ``j`` (default mid-length)."""
+    xs = np.asarray(model.cross_section(x, j))
+    X = np.asarray(model.cross_section(model.X, j))
+    th = np.arctan2(X[:, 1], X[:, 0])
+    # radial displacement about the section's centroid (a collapsed section may have moved)
+    c = xs[:, :2].mean(axis=0)
+    w = np.hypot(xs[:, 0] - c[0], xs[:, 1] - c[1]) - np.hypot(X[:, 0], X[:, 1])
+    nmax = model.n_theta // 2
+    amps = [abs(np.sum(w * np.exp(-1j * n * th))) * 2.0 / model.n_theta for n in range(nmax + 1)]
+    return np.asarray(amps)
+
+
+def lobe_count(model: ShellModel, x, j=None) -> int:
+    """Dominant circumferential wave number ``n >= 2`` of cross-section ``j``."""
+    a = lobe_spectrum(model, x, j)
+    return int(np.argmax(a[2:]) + 2)
+
+
+@dataclasses.dataclass(frozen=True)
+class RampSettings:
+    """Host-side numbers of a two-speed volume-controlled ramp (SI): fast up to about
+    ``fast_fraction * p_ref``, then slow."""
+
+    dt: float
+    damping: float
+    k: float
+    rate: float
+    rate2: float
+    t_switch: float
+    p_target: float
+    ramp_time: float
+    omega1: float
+
+
+def _reference_pressure(model: ShellModel):
+    mat = model.material
+    E, nu = float(mat.E), float(mat.nu)
+    R = float(model.radius)
+    t = float(jnp.mean(model.thickness))
+    if model.ring:
+        p_el = ring_buckling_pressure(E, nu, R, t)
+    else:
+        p_el = von_mises_minimum(E, nu, R, t, float(model.length))[0]
+    p_y = float(mat.yield_stress) * t / R
+    return p_el if mat.elastic else min(p_el, p_y)
+
+
+def ramp_settings(
+    model: ShellModel,
+    *,
+    p_ref=None,
+    fast_periods=3.0,
+    slow_periods=16.0,
+    fast_fraction=0.7,
+    overshoot=1.3,
+    stiffness=0.25,
+    damping_ratio=0.3,
+    dt_safety=0.8,
+) -> RampSettings:
+    """Choose the ramp: reach ``fast_fraction * p_ref`` in `fast_periods` periods of the
+    lowest (ring, n = 2) flexural mode, then ``overshoot * p_ref`` after `slow_periods` more,
+    with damping ``damping_ratio * omega1`` (1/s)."""
+    mat = model.material
+    E, nu, rho = float(mat.E), float(mat.nu), float(mat.rho)
+    R = float(model.radius)
+    t = float(jnp.mean(model.thickness))
+    p_ref = _reference_pressure(model) if p_ref is None else float(p_ref)
+    w1 = ring_flexural_frequency(E, nu, rho, R, t, 2)
+    V0 = float(model.volume0)
+    Kb = E * t / (2.0 * R * V0 * (1.0 - nu**2))
+    k = stiffness * Kb
+    period = 2.0 * math.pi / w1
+    t1, t2 = fast_periods * period, slow_periods * period
+    comp = 1.0 / k + 1.0 / Kb
+    rate = fast_fraction * p_ref * comp / t1
+    rate2 = (overshoot - fast_fraction) * p_ref * comp / t2
+    dt = float(model.stable_dt(dt_safety))
+    return RampSettings(
+        dt=dt,
+        damping=damping_ratio * w1,
+        k=k,
+        rate=rate,
+        rate2=rate2,
+        t_switch=t1,
+        p_target=overshoot * p_ref,
+        ramp_time=t1 + t2,
+        omega1=w1,
+    )
+
+
+def _load(model: ShellModel, rs: RampSettings):
+    dtype = model.X.dtype
+    f = lambda v: jnp.asarray(v, dtype)
+    return VolumeControl(
+        k=f(rs.k),
+        V0=model.volume0,
+        rate=f(rs.rate),
+        p0=model.gas_pressure,
+        rate2=f(rs.rate2),
+        t_switch=f(rs.t_switch),
+    )
+
+
+def peak_pressure(model: ShellModel, rs: RampSettings, n_steps: int):
+    """Differentiable collapse pressure: the largest external overpressure (Pa, relative to
+    the initial gas pressure) over a fixed `n_steps` volume-controlled run. Use forward mode
+    (``jax.jvp``/``jax.jacfwd``) for its gradient; the ramp settings `rs` are held fixed."""
+    load = _load(model, rs)
+    s0 = init_state(model, load, dt=rs.dt)
+    # dt and damping as arrays: traced, so runs of the same shapes share one compile
+    dt, damp = (jnp.asarray(v, model.X.dtype) for v in (rs.dt, rs.damping))
+    s, _ = simulate(model, s0, load, dt=dt, n_save=1, save_every=n_steps, damping=damp)
+    return s.p_peak - model.gas_pressure
+
+
+@dataclasses.dataclass
+class CollapseResult:
+    """Result of :func:`predict_collapse`. Pressures in Pa (overpressure over the initial
+    internal gas pressure unless named absolute), times in s."""
+
+    collapse_pressure: float
+    collapse_pressure_absolute: float
+    lobes: int
+    collapsed: bool
+    buckling_pressure_linear: float | None
+    buckling_lobes_linear: int | None
+    linear_by_n: dict | None
+    state_at_peak: ShellState  # x, hist at the peak pressure, v = 0 (restartable)
+    final_state: ShellState
+    history: dict
+    settings: RampSettings
+    wall_time: float
+    steps: int
+
+
+def predict_collapse(
+    model: ShellModel,
+    *,
+    p_ref=None,
+    ramp: dict | None = None,
+    save_every=200,
+    chunk_saves=10,
+    max_ramps=1.5,
+    drop=0.93,
+    deflection=0.1,
+    linear=True,
+    n_values=None,
+    extra_time=0.0,
+) -> CollapseResult:
+    """Quasi-static collapse pressure, lobe count and pre-collapse state of `model`.
+
+    **Arguments:**
+
+    - `p_ref`: expected collapse pressure (Pa) to size the ramp (default: the smaller of
+      von Mises / ring buckling and hoop yield ``sigma_y t / R``).
+    - `ramp`: keyword arguments of :func:`ramp_settings` (periods of the fast and slow
+      phases, damping ratio, ...); slower is more quasi-static.
+    - `drop`: stop once the pressure falls below ``drop * peak`` (then run `extra_time`
+      more seconds, e.g. to let the walls come into contact).
+    - `deflection`: also stop once the mid-length section has moved inwards by this
+      fraction of R (an elastic tube may never shed pressure before contact).
+    - `max_ramps`: give up (``collapsed = False``) after this many ramp times.
+    - `linear`: also compute the linear eigenvalue estimate over `n_values`.
+    """
+    t0 = time.perf_counter()
+    rs = ramp_settings(model, p_ref=p_ref, **(ramp or {}))
+    load = _load(model, rs)
+    s = init_state(model, load, dt=rs.dt)
+    hist = []
+    t_end = max_ramps * rs.ramp_time
+    collapsed = False
+    t_stop = None
+    steps = 0
+    dt, damp = (jnp.asarray(v, model.X.dtype) for v in (rs.dt, rs.damping))
+    while True:
+        s, h = simulate(
+            model, s, load, dt=dt, n_save=chunk_saves, save_every=save_every, damping=damp
+        )
+        steps += chunk_saves * save_every
+        h = jax.tree.map(np.asarray, h)
+        hist.append(h)
+        tt, p_peak, p_now = float(s.t), float(s.p_peak), float(s.p)
+        deflected = float(np.min(h["r_min"])) < (1.0 - deflection) * float(model.radius)
+        dropped = p_now < drop * p_peak + (1.0 - drop) * float(model.gas_pressure)
+        if t_stop is None and (dropped or deflected):
+            collapsed = True
+            t_stop = tt + extra_time
+        if t_stop is not None and tt >= t_stop:
+            break
+        if tt >= t_end:
+            break
+    history = {k: np.concatenate([h[k] for h in hist]) for k in hist[0]}
+    # the pre-collapse equilibrium: positions and history at the peak pressure, at rest
+    peak = eqx.tree_at(
+        lambda q: (q.x, q.v, q.hist, q.t, q.p),
+        s,
+        (s.x_peak, jnp.zeros_like(s.v), s.hist_peak, s.t_peak, s.p_peak),
+    )
+    lobes = lobe_count(model, s.x) if collapsed else lobe_count(model, s.x_peak)
+    p_lin = n_lin = by_n = None
+    if linear and not model.ring:
+        p_lin, n_lin, by_n = linear_buckling(model, n_values)
+    p0 = float(model.gas_pressure)
+    return CollapseResult(
+        collapse_pressure=float(s.p_peak) - p0,
+        collapse_pressure_absolute=float(s.p_peak),
+        lobes=lobes,
+        collapsed=collapsed,
+        buckling_pressure_linear=p_lin,
+        buckling_lobes_linear=n_lin,
+        linear_by_n=by_n,
+        state_at_peak=peak,
+        final_state=s,
+        history=history,
+        settings=rs,
+        wall_time=time.perf_counter() - t0,
+        steps=steps,
+    )

@@ -1,0 +1,265 @@
+"""Explicit dynamics of the shell: central differences, lumped mass, optional damping.
+
+The integrator is the velocity form of the central-difference method (velocity Verlet;
+Belytschko, Liu & Moran, *Nonlinear Finite Elements for Continua and Structures*, 2000,
+section 6.2), symplectic without damping. Mass-proportional damping ``c = alpha m`` (1/s) is
+treated implicitly in the second half-kick, which keeps the scheme explicit and stable for
+any ``alpha``; it is the dynamic-relaxation damping of quasi-static runs (Underwood 1983).
+
+Loads are plug-ins (:class:`AbstractLoad`): a pressure history (uniform or a nodal field), or
+*volume control*, where the external pressure is that of a stiff enclosing liquid,
+``p = k (V - V_target(t))``, which lets a quasi-static run pass the limit point (see
+:mod:`jaximplode.shell.collapse`).
+
+Energy bookkeeping (J), saved as histories: elastic strain ``U``, plastic work ``Wp``,
+kinetic ``K``, contact ``Ec``, external work ``Wext`` (pressure and internal gas, trapezoidal
+``int f_ext . dx``) and damping ``Wd``; balance ``Wext = U + Wp + K + Ec + Wd``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from jaximplode.shell.material import PlasticState
+from jaximplode.shell.model import ShellModel
+
+__all__ = [
+    "AbstractLoad",
+    "PressureRamp",
+    "PressureField",
+    "VolumeControl",
+    "ShellState",
+    "init_state",
+    "step",
+    "simulate",
+    "kinetic_energy",
+]
+
+
+class AbstractLoad(eqx.Module):
+    """External pressure on the wall and caps (Pa), absolute of the gas reference."""
+
+    def pressure(self, t, V, x):  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+class PressureRamp(AbstractLoad):
+    """Uniform ``p(t) = min(p0 + rate t, p_max)`` (Pa, Pa/s)."""
+
+    p0: jax.Array
+    rate: jax.Array
+    p_max: jax.Array
+
+    def __init__(self, p0=0.0, rate=0.0, p_max=jnp.inf):
+        self.p0, self.rate, self.p_max = (jnp.asarray(v, float) for v in (p0, rate, p_max))
+
+    def pressure(self, t, V, x):
+        return jnp.minimum(self.p0 + self.rate * t, self.p_max)
+
+
+class PressureField(AbstractLoad):
+    """Non-uniform pressure ``fn(x, t) -> (n_theta, n_z)`` (Pa), e.g. from a fluid."""
+
+    fn: Callable = eqx.field(static=True)
+
+    def pressure(self, t, V, x):
+        return self.fn(x, t)
+
+
+class VolumeControl(AbstractLoad):
+    """Pressure of an enclosing liquid of volume stiffness `k` (Pa/m^3) whose free volume is
+    withdrawn at `rate` (m^3/s) until `t_switch` (s) and at `rate2` after:
+    ``p = p0 + k (V - V_target(t))``."""
+
+    k: jax.Array
+    V0: jax.Array
+    rate: jax.Array
+    p0: jax.Array
+    rate2: jax.Array
+    t_switch: jax.Array
+
+    def pressure(self, t, V, x):
+        withdrawn = self.rate * jnp.minimum(t, self.t_switch) + self.rate2 * jnp.maximum(
+            t - self.t_switch, 0.0
+        )
+        return self.p0 + self.k * (V - (self.V0 - withdrawn))
+
+
+class ShellState(eqx.Module):
+    """The carry of the explicit loop. Nodes ``(nt, nz, 3)``."""
+
+    # kinematics
+    x: jax.Array
+    v: jax.Array
+    hist: PlasticState
+    eps: jax.Array  # material-point strains (for Cowper-Symonds rates)
+    # forces at x
+    f: jax.Array
+    f_ext: jax.Array
+    # bookkeeping
+    t: jax.Array
+    p: jax.Array
+    V: jax.Array
+    U: jax.Array
+    Wp: jax.Array
+    Ec: jax.Array
+    Wext: jax.Array
+    Wd: jax.Array
+    # the state at the largest external pressure seen (pre-collapse equilibrium)
+    p_peak: jax.Array
+    x_peak: jax.Array
+    t_peak: jax.Array
+    hist_peak: PlasticState
+
+
+def _forces(model: ShellModel, x, hist, eps_prev, t, load: AbstractLoad, dt):
+    V, dV = jax.value_and_grad(model.volume)(x)
+    p = load.pressure(t, V, x)
+    p = jnp.asarray(p, x.dtype)
+    if p.ndim == 0:
+        f_p = -p * dV
+    else:
+        f_p = model.pressure_force(x, p)
+    f_ext = f_p + model.gas_pressure_at(V) * dV
+    if model.material.rate_dependent:
+        eps = model.material_strains(x)
+        de = eps - eps_prev
+        # equivalent (incompressible) strain rate (2/sqrt 3) sqrt(e11^2 + e22^2 + e11 e22
+        # + e12^2), e12 = gamma12 / 2
+        q = de[..., 0] ** 2 + de[..., 1] ** 2 + de[..., 0] * de[..., 1] + 0.25 * de[..., 2] ** 2
+        rate = 2.0 / jnp.sqrt(3.0) * jnp.sqrt(q + jnp.finfo(x.dtype).tiny) / dt
+    else:
+        eps, rate = eps_prev, None
+    f_int, new, U, Wp = model.internal_force(x, hist, rate)
+    f_c, Ec = model.contact_force(x)
+    return f_int + f_ext + f_c, f_ext, new, eps, U, Wp, Ec, V, jnp.mean(p)
+
+
+def init_state(
+    model: ShellModel, load: AbstractLoad, x0=None, v0=None, dt=1.0, hist0=None
+) -> ShellState:
+    """Initial carry at rest (or with `v0`) in the reference (or `x0`) configuration, with
+    a virgin material (or the history `hist0`, e.g. ``CollapseResult.state_at_peak.hist`` to
+    start a dynamic run from the pre-collapse equilibrium)."""
+    x = model.X if x0 is None else x0
+    v = jnp.zeros_like(x) if v0 is None else v0 * model.free
+    if hist0 is None:
+        hist = PlasticState.zeros(model.X.shape[:2] + (4, model.zeta.shape[0]), x.dtype)
+    else:
+        hist = hist0
+    eps0 = model.material_strains(x) if model.material.rate_dependent else jnp.zeros((), x.dtype)
+    t = jnp.zeros((), x.dtype)
+    f, fe, _, eps, U, Wp, Ec, V, p = _forces(model, x, hist, eps0, t, load, dt)
+    z = jnp.zeros((), x.dtype)
+    return ShellState(
+        x=x,
+        v=v,
+        hist=hist,
+        eps=eps,
+        f=f,
+        f_ext=fe,
+        t=t,
+        p=p,
+        V=V,
+        U=U,
+        Wp=Wp,
+        Ec=Ec,
+        Wext=z,
+        Wd=z,
+        p_peak=p,
+        x_peak=x,
+        t_peak=t,
+        hist_peak=hist,
+    )
+
+
+def step(model: ShellModel, s: ShellState, load: AbstractLoad, dt, damping=0.0) -> ShellState:
+    """One central-difference step of size `dt` (s) with mass damping `damping` (1/s)."""
+    with jax.named_scope("shell_step"):
+        m = model.mass[..., None]
+        free = model.free
+        a = jnp.asarray(damping, s.x.dtype)
+        vh = (s.v + 0.5 * dt * (s.f / m - a * s.v)) * free
+        x = s.x + dt * vh
+        t = s.t + dt
+        f, fe, hist, eps, U, Wp, Ec, V, p = _forces(model, x, s.hist, s.eps, t, load, dt)
+        v = (vh + 0.5 * dt * f / m) / (1.0 + 0.5 * a * dt) * free
+        Wext = s.Wext + 0.5 * jnp.sum((s.f_ext + fe) * (x - s.x))
+        Wd = s.Wd + a * dt * jnp.sum(m * vh**2)
+        up = p > s.p_peak
+        keep = lambda new, old: jnp.where(up, new, old)
+        return ShellState(
+            x=x,
+            v=v,
+            hist=hist,
+            eps=eps,
+            f=f,
+            f_ext=fe,
+            t=t,
+            p=p,
+            V=V,
+            U=U,
+            Wp=Wp,
+            Ec=Ec,
+            Wext=Wext,
+            Wd=Wd,
+            p_peak=keep(p, s.p_peak),
+            x_peak=keep(x, s.x_peak),
+            t_peak=keep(t, s.t_peak),
+            hist_peak=jax.tree.map(keep, hist, s.hist_peak),
+        )
+
+
+def kinetic_energy(model: ShellModel, v):
+    return 0.5 * jnp.sum(model.mass[..., None] * v**2)
+
+
+def _record(model, s: ShellState):
+    xs = model.cross_section(s.x)
+    r = jnp.sqrt(xs[:, 0] ** 2 + xs[:, 1] ** 2)
+    return dict(
+        t=s.t,
+        p=s.p,
+        V=s.V,
+        U=s.U,
+        Wp=s.Wp,
+        K=kinetic_energy(model, s.v),
+        Ec=s.Ec,
+        Wext=s.Wext,
+        Wd=s.Wd,
+        r_min=jnp.min(r),
+        r_max=jnp.max(r),
+    )
+
+
+@eqx.filter_jit
+def simulate(
+    model: ShellModel,
+    state: ShellState,
+    load: AbstractLoad,
+    *,
+    dt,
+    n_save: int,
+    save_every: int,
+    damping=0.0,
+    checkpoint: bool = False,
+):
+    """Advance ``n_save * save_every`` steps; record the energy histories every
+    `save_every` steps. Returns ``(final_state, history)`` with history arrays ``(n_save,)``:
+    ``t, p, V, U, Wp, K, Ec, Wext, Wd`` and the mid-length ``r_min, r_max`` (m).
+    `checkpoint` rematerialises each save block in reverse mode (memory ~ n_save)."""
+
+    def inner(s, _):
+        return step(model, s, load, dt, damping), None
+
+    def block(s, _):
+        s, _ = jax.lax.scan(inner, s, None, length=save_every)
+        return s, _record(model, s)
+
+    if checkpoint:
+        block = jax.checkpoint(block)
+    return jax.lax.scan(block, state, None, length=n_save)

@@ -1,0 +1,114 @@
+"""Rigid-body invariance, exact enclosed volume, the stable time step and energy balance."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.scipy.spatial.transform import Rotation
+
+from jaximplode.shell import (
+    PlasticState,
+    PressureRamp,
+    aluminium_6061_t6,
+    init_state,
+    make_cylinder,
+    make_ring,
+    ring_flexural_frequency,
+    simulate,
+)
+
+R, T, L = 0.02, 0.001, 0.1
+
+
+def _cyl(**kw):
+    return make_cylinder(R, L, T, aluminium_6061_t6(), 24, 9, ovality=0.01, eccentricity=0.05, **kw)
+
+
+def test_rigid_body_motion_no_strain_no_force():
+    m = _cyl()
+    h = PlasticState.zeros(m.X.shape[:2] + (4, 5), m.X.dtype)
+    rot = Rotation.from_rotvec(jnp.array([0.4, -0.7, 1.1])).as_matrix()
+    x = m.X @ rot.T + jnp.array([0.3, -0.2, 0.5])
+    em, kap = eqx.filter_jit(m.strains)(x)
+    assert float(jnp.max(jnp.abs(em))) < 1e-12
+    assert float(jnp.max(jnp.abs(kap)) * T) < 1e-10
+    force = eqx.filter_jit(m.internal_force)
+    f, _, U, _ = force(x, h)
+    # reference force scale: a 1e-4 radial stretch
+    f_ref, *_ = force(m.X * jnp.array([1.0001, 1.0001, 1.0]), h)
+    assert float(jnp.max(jnp.abs(f))) < 1e-8 * float(jnp.max(jnp.abs(f_ref)))
+    assert abs(float(U)) < 1e-20
+    r = make_ring(R, T, aluminium_6061_t6(), 32, ovality=0.01)
+    rot2 = Rotation.from_rotvec(jnp.array([0.0, 0.0, 0.9])).as_matrix()
+    hr = PlasticState.zeros(r.X.shape[:2] + (4, 5), r.X.dtype)
+    fr, *_ = eqx.filter_jit(r.internal_force)(r.X @ rot2.T + jnp.array([0.1, 0.2, 0.0]), hr)
+    assert float(jnp.max(jnp.abs(fr))) < 1e-6
+
+
+def test_exact_volume():
+    m = make_cylinder(R, L, T, aluminium_6061_t6(), 24, 9)
+    n = 24
+    prism = 0.5 * n * R**2 * np.sin(2 * np.pi / n) * L
+    np.testing.assert_allclose(float(m.volume(m.X)), prism, rtol=1e-12)
+    # translation and rotation invariant; uniform scaling by s gives s^3
+    rot = Rotation.from_rotvec(jnp.array([0.2, 0.3, 0.1])).as_matrix()
+    np.testing.assert_allclose(float(m.volume(m.X @ rot.T + 1.0)), prism, rtol=1e-10)
+    np.testing.assert_allclose(float(m.volume(1.1 * m.X)), 1.331 * prism, rtol=1e-12)
+
+
+def test_stable_dt_bounds_max_frequency():
+    for m in (_cyl(contact=False), make_ring(R, T, aluminium_6061_t6(), 48, contact=False)):
+        x = m.X
+        hv = jax.jit(
+            lambda v, m=m, x=x: (
+                jax.jvp(jax.grad(m.elastic_energy), (x,), (v,))[1] * m.free / m.mass[..., None]
+            )
+        )
+        v = jax.random.normal(jax.random.PRNGKey(0), x.shape) * m.free
+        for _ in range(300):
+            w = hv(v)
+            lam = jnp.linalg.norm(w) / jnp.linalg.norm(v)
+            v = w / jnp.linalg.norm(w)
+        dt_true = 2.0 / float(jnp.sqrt(lam))
+        dt_est = float(m.stable_dt(1.0))
+        assert dt_est <= 1.02 * dt_true
+        assert dt_est > 0.6 * dt_true
+
+
+def test_free_vibration_energy_conserved_10_periods():
+    mat = aluminium_6061_t6(elastic=True)
+    r = make_ring(R, T, mat, 48, contact=False)
+    th = jnp.arange(48) * 2 * np.pi / 48
+    w = 0.05 * jnp.cos(2 * th)
+    v0 = jnp.zeros_like(r.X).at[:, 0, 0].set(w * jnp.cos(th)).at[:, 0, 1].set(w * jnp.sin(th))
+    load = PressureRamp()
+    s0 = init_state(r, load, v0=v0)
+    period = 2 * np.pi / ring_flexural_frequency(68.9e9, 0.33, 2700.0, R, T, 2)
+    dt = float(r.stable_dt())
+    n_save = 200
+    every = int(np.ceil(10 * period / dt / n_save))
+    _, h = simulate(r, s0, load, dt=dt, n_save=n_save, save_every=every)
+    E = np.asarray(h["U"] + h["K"])
+    print(
+        f"energy drift over {float(h['t'][-1]) / period:.1f} periods: "
+        f"{(E.max() - E.min()) / E[0]:.2e}"
+    )
+    assert float(h["t"][-1]) >= 10 * period
+    assert (E.max() - E.min()) / E[0] < 5e-3
+    assert float(np.max(h["U"])) > 0.3 * E[0]  # energy really sloshes into strain
+
+
+def test_pressure_field_matches_uniform_and_gas_is_adiabatic():
+    m = make_cylinder(R, L, T, aluminium_6061_t6(), 24, 9, ovality=0.01, gas_pressure=1e5)
+    x = m.X * jnp.array([0.99, 1.01, 0.98])
+    f_uniform = m.pressure_force(x, 2e6)
+    f_field = m.pressure_force(x, jnp.full((24, 9), 2e6))
+    scale = float(jnp.max(jnp.abs(f_uniform)))
+    # face-by-face application of a uniform field is the exact -p dV/dx up to the cap fans'
+    # in-plane part, which the held end rings do not feel
+    diff = (f_uniform - f_field) * m.free
+    assert float(jnp.max(jnp.abs(diff))) < 1e-10 * scale
+    V = m.volume(x)
+    dE = jax.grad(m.gas_energy)(V)
+    np.testing.assert_allclose(float(dE), -float(m.gas_pressure_at(V)), rtol=1e-10)
+    np.testing.assert_allclose(float(m.gas_pressure_at(0.5 * m.volume0)), 1e5 * 2**1.4, rtol=1e-10)
