@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from jaximplode.fluid.diagnostics import Sensors
+from jaximplode.simulate import advance
 from tests.fluid.helpers import built, case
 
 
@@ -35,13 +37,12 @@ def test_mg_water_air_interface_keeps_p_u_uniform_over_1000_steps(limiter, kapil
     )
     solver, U0, _, _ = built(c)
     st = solver.init(U0)
-    from jaximplode.simulate import advance
 
     st, _ = advance(
         solver,
         st,
         np.inf,
-        __import__("jaximplode.fluid.diagnostics", fromlist=["Sensors"]).Sensors(np.zeros((0, 1))),
+        Sensors(np.zeros((0, 1))),
         1000,
     )
     assert int(st.step) == 1000 and int(st.result) == 0

@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from jaximplode.fluid.diagnostics import Sensors
+from jaximplode.simulate import advance
 from tests.fluid.helpers import built, case, run_to
 from tests.reference.exact_riemann import SGState, solution
 
@@ -80,9 +82,8 @@ def test_positivity_fallback_is_needed_and_harmless():
 
     s = _solver(_grid("planar", 1))
     U = _state(s, bubble=True)
-    from jaximplode.simulate import advance
 
-    sens = __import__("jaximplode").Sensors(np.zeros((0, 1)))
+    sens = Sensors(np.zeros((0, 1)))
     with_fb, _ = advance(s, s.init(U), np.inf, sens, 30)
     s_off = dataclasses.replace(s, positivity_fallback=False)
     without, _ = advance(s_off, s_off.init(U), np.inf, sens, 30)
