@@ -9,6 +9,7 @@ VOLUME_FRACTION = 3
 CFL_VIOLATION = 4
 TIME_STEP_COLLAPSE = 5
 MAX_STEPS = 6
+SHELL_INVALID = 7
 
 MESSAGES = {
     OK: "ok",
@@ -18,4 +19,5 @@ MESSAGES = {
     CFL_VIOLATION: "CFL number above 1 with the prescribed time step",
     TIME_STEP_COLLAPSE: "time step collapsed below dt_min",
     MAX_STEPS: "max_steps reached before t1",
+    SHELL_INVALID: "non-finite shell node positions (NaN or Inf)",
 }

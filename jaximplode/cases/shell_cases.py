@@ -242,19 +242,28 @@ def _check_self_intersection(case, R, t, L, ov, ecc, modes):
             )
 
 
-def build_model(case: dict, *, contact=None):
-    """The :class:`~jaximplode.shell.ShellModel` of a validated case."""
+def build_model(case: dict, *, contact=None, thickness=None, E=None, ovality=None):
+    """The :class:`~jaximplode.shell.ShellModel` of a validated case.
+
+    `thickness` (m), `E` (Pa) and `ovality` (-) may be given as (traced) arrays instead of
+    the case's numbers, for design gradients: the outer diameter stays the case's, so the
+    mid-surface radius follows the thickness; the tangent modulus stays the case's value.
+    Static choices (the contact exclusion) are taken from the case's concrete numbers, so a
+    traced build is the same program as a concrete one."""
+    import dataclasses
+
     import jax.numpy as jnp
 
     from jaximplode.shell.material import J2PlaneStress
-    from jaximplode.shell.model import make_cylinder
+    from jaximplode.shell.model import _exclusion, make_cylinder
 
     R, t, L = _geometry(case)
+    D = float(case["tube"]["outer_diameter"])
     mat = resolved_material(case)
     dtype = jnp.float64 if case["solver"]["dtype"] == "float64" else jnp.float32
     rate = mat["cowper_symonds_C"] > 0
     material = J2PlaneStress(
-        mat["E"],
+        mat["E"] if E is None else E,
         mat["nu"],
         mat["rho"],
         mat["yield_stress"],
@@ -268,14 +277,15 @@ def build_model(case: dict, *, contact=None):
     )
     imp = case["imperfections"]
     contact = bool(case["solver"]["contact"]) if contact is None else contact
-    return make_cylinder(
-        R,
+    tt = t if thickness is None else thickness
+    model = make_cylinder(
+        (D - tt) / 2.0,
         L,
-        t,
+        tt,
         material,
         case["mesh"]["n_theta"],
         case["mesh"]["n_z"],
-        ovality=imp["ovality"],
+        ovality=imp["ovality"] if ovality is None else ovality,
         eccentricity=imp["eccentricity"],
         modes=_modes(case),
         end_axial=case["ends"]["condition"],
@@ -286,6 +296,9 @@ def build_model(case: dict, *, contact=None):
         cap_mass=case["ends"].get("cap_mass", 0.0),
         n_zeta=case["mesh"].get("n_zeta", 5),
         dtype=dtype,
+    )
+    return dataclasses.replace(
+        model, contact_exclude=_exclusion(t * (1 + imp["eccentricity"]), R, model.n_theta)
     )
 
 

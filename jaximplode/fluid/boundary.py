@@ -130,6 +130,29 @@ class PressureInlet(Characteristic):
     """A prescribed pressure history through a non-reflecting face (the loading ramp)."""
 
 
+class Reservoir(AbstractBoundary):
+    """A face open to a large reservoir held at pressure `p_res` (Pa; a scalar or values at
+    `times` (s)): the ghost pressure is the reservoir's, density and velocity are
+    extrapolated. Waves reach it and reflect inverted (reflection coefficient -1), the
+    low-frequency limit of an open pipe end into a much larger vessel (Kinsler et al.,
+    *Fundamentals of Acoustics*, 2000, section 10.3; the end correction 0.6 a is neglected)."""
+
+    p_res: object = eqx.field(converter=as_leaf)
+    times: object = eqx.field(converter=as_leaf, default=())
+
+    def pressure_at(self, t):
+        if self.times.size == 0:
+            return self.p_res
+        return jnp.interp(t, self.times, self.p_res)
+
+    def ghosts(self, model, q, axis, side, t):
+        n = q.shape[axis]
+        e = _sl(q, 0, 1, axis) if side == 0 else _sl(q, n - 1, n, axis)
+        # the pressure mirrored about the reservoir's puts p_res on the face
+        g = e.at[model.i_E].set(2.0 * self.pressure_at(t) - e[model.i_E])
+        return jnp.concatenate([g, g], axis=axis)
+
+
 def pad(model, q, axis: int, bcs, t):
     """Pad primitives `q` with two ghost layers on both sides of array axis `axis`."""
     lo, hi = bcs

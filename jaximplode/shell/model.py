@@ -273,7 +273,6 @@ class ShellModel(eqx.Module):
         p = jnp.asarray(p, x.dtype)
         if p.ndim == 0:
             return -p * jax.grad(self.volume)(x)
-        p = jax.lax.stop_gradient(p)
         if self.ring:
             pw = 0.5 * (p[:, 0] + jnp.roll(p[:, 0], -1))[:, None]
             p0 = pn = jnp.zeros((), x.dtype)

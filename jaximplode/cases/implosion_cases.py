@@ -1,0 +1,84 @@
+"""Built-in implosion cases: CASES.md's free-field specimen, the semi-confined validation
+experiment (as stated and calibrated) and the eight parametric configurations."""
+
+from __future__ import annotations
+
+from .registry import BuiltinCase, register_case
+
+SPECIMEN_TUBE = {"outer_diameter": 0.0381, "thickness": 0.00087, "length": 0.302}
+MEASURED = {"ovality": 1.0e-4, "eccentricity": 0.0253}
+
+register_case(
+    BuiltinCase(
+        name="free-field",
+        description="CASES.md specimen (38.1 x 0.87 x 302 mm Al 6061-T6) imploding in open "
+        "water; sensor 89 mm from the axis at mid-length",
+        kind="implosion",
+        overrides={
+            "description": "CASES.md specimen in open water",
+            "tube": dict(SPECIMEN_TUBE),
+            "material": {"name": "Al6061-T6"},
+            "imperfections": dict(MEASURED),
+            "setup": {"kind": "free-field"},
+        },
+    )
+)
+
+register_case(
+    BuiltinCase(
+        name="experiment",
+        description="CASES.md semi-confined validation experiment as stated (178 mm x 1270 mm "
+        "confinement closed at the base, sensor 2 on its wall at 305 mm)",
+        kind="implosion",
+        overrides={
+            "description": "CASES.md validation experiment, geometry as stated",
+            "tube": dict(SPECIMEN_TUBE),
+            "material": {"name": "Al6061-T6"},
+            "imperfections": dict(MEASURED),
+            "setup": {"kind": "semi-confined", "confinement_inner_diameter": 0.178},
+        },
+    )
+)
+
+register_case(
+    BuiltinCase(
+        name="experiment-calibrated",
+        description="the validation experiment with the wall thickness fitted by the "
+        "simulator so that the tube collapses at the measured 3.59 MPa",
+        kind="implosion",
+        overrides={
+            "description": "CASES.md validation experiment, thickness calibrated to 3.59 MPa",
+            "tube": dict(SPECIMEN_TUBE),
+            "material": {"name": "Al6061-T6"},
+            "imperfections": dict(MEASURED),
+            "setup": {"kind": "semi-confined", "confinement_inner_diameter": 0.178},
+            "calibration": {"target_collapse_pressure": 3.59e6},
+        },
+    )
+)
+
+for _mat, _name in (("Al", "Al6061-T6"), ("Ti", "Ti-6Al-4V")):
+    for _dc in (150, 250):
+        for _ld in (2, 5):
+            register_case(
+                BuiltinCase(
+                    name=f"{_mat}_{_dc}_{_ld}",
+                    description=f"parametric study: 25.4 x 1 mm {_name}, L/D = {_ld}, "
+                    f"confinement {_dc} mm",
+                    kind="implosion",
+                    overrides={
+                        "description": f"CASES.md parametric configuration {_mat}_{_dc}_{_ld}",
+                        "tube": {
+                            "outer_diameter": 0.0254,
+                            "thickness": 0.001,
+                            "length": 0.0254 * _ld,
+                        },
+                        "material": {"name": _name},
+                        "imperfections": dict(MEASURED),
+                        "setup": {
+                            "kind": "semi-confined",
+                            "confinement_inner_diameter": _dc / 1000.0,
+                        },
+                    },
+                )
+            )

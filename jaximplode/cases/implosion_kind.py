@@ -1,0 +1,676 @@
+"""The ``implosion`` case kind: a sealed tube collapsing in water, free-field or inside a tube
+closed at one end (the CASES.md experiment and parametric study). Host side only.
+
+**Sequence of a run.**
+
+1. *(optional)* calibration: ``calibration.target_collapse_pressure > 0`` fits the wall
+   thickness (Newton on ln p_c vs ln t, the derivative by forward mode through the
+   predictor) so that the structure-only predictor collapses at that pressure.
+2. The collapse-pressure predictor (:func:`jaximplode.shell.predict_collapse`, the same as
+   ``jaximplode collapse``) loads the tube quasi-statically and returns its limit pressure
+   ``p_c`` and the pre-collapse equilibrium: the collapse pressure comes out of the shell's
+   physics, never out of the case file.
+3. The coupled dynamic run starts from that equilibrium, in water at rest at the hydrostatic
+   pressure ``p_c`` (absolute); the loading boundary then raises the pressure by
+   ``loading.trigger_overpressure`` (fraction) over ``loading.trigger_time`` (s), the slow
+   pressurisation of the experiment compressed into a trigger, and the tube collapses.
+   Hydrostatic gravity is neglected (a 1.27 m water column is 12 kPa, 0.3 % of 3.6 MPa).
+
+**Set-ups.** ``semi-confined``: the fluid fills the confinement tube (inner radius =
+``setup.confinement_inner_diameter / 2``, rigid wall, rigid closed base at z = 0) and its
+open top at ``z = setup.confinement_length`` is a reservoir held at the loading pressure
+(``setup.open_end = "reservoir"``, pressure-release reflection) or a non-reflecting face
+(``"nonreflecting"``). ``free-field``: a cylinder of water of radius ``setup.domain_radius``
+and length ``2 setup.domain_half_length`` around the tube, non-reflecting on all outer faces,
+through which the loading pressure is applied.
+
+**Grid.** Axisymmetric ``(r, z)``: uniform cells of ``grid.cell_size`` (m) around the tube
+and along the confinement up to ``grid.refined_length`` beyond the tube, then growing by
+``grid.ratio`` per cell; the end caps lie on cell faces.
+
+Units SI. The shell sections (``tube``, ``material``, ``imperfections``, ``ends``, ``mesh``,
+``load``, ``solver``) are those of the ``shell`` kind (see
+:mod:`jaximplode.cases.shell_cases`); ``solver`` sets the predictor.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .. import results as RC
+from ..errors import InputError, UnphysicalError
+from ..output import RunOutput
+from . import shell_cases as SC
+from .fluid_kind import build_material
+from .registry import CaseKind, register_kind
+
+__all__ = ["IMPLOSION_DEFAULTS", "validate", "run", "predict", "calibrate", "build_coupled"]
+
+IMPLOSION_DEFAULTS: dict = {
+    **copy.deepcopy({k: v for k, v in SC.SHELL_DEFAULTS.items() if k != "kind"}),
+    "kind": "implosion",
+    "water": {
+        "eos": "mie-gruneisen",
+        "rho0": 1000.0,
+        "C": 1490.0,
+        "S1": 1.79,
+        "S2": 0.0,
+        "S3": 0.0,
+        "gamma0": 0.11,
+        "a": 0.0,
+        "cutoff": 0.0,
+    },
+    "setup": {
+        "kind": "semi-confined",
+        "confinement_inner_diameter": 0.178,
+        "confinement_length": 1.27,
+        "mid_height": 0.305,
+        "open_end": "reservoir",
+        "domain_radius": 0.3,
+        "domain_half_length": 0.45,
+    },
+    "grid": {"cell_size": 0.002, "refined_length": 0.1, "ratio": 1.02},
+    "loading": {"trigger_overpressure": 0.02, "trigger_time": 1.0e-4},
+    "coupling": {
+        "added_mass": True,
+        "phi_mix": 0.5,
+        "shell_substeps": 0,
+        "shell_safety": 0.8,
+        "iterations": 1,
+        "relaxation": 1.0,
+    },
+    "numerics": {"cfl": 0.5, "reconstruction": "muscl", "limiter": "van-leer", "block_steps": 200},
+    "run": {"t_end": 0.006, "snapshots": 6, "deflection": 0.1, "max_steps": 2_000_000},
+    "calibration": {"target_collapse_pressure": 0.0, "tolerance": 0.002, "max_iterations": 8},
+    "sensors": {},
+}
+IMPLOSION_DEFAULTS["solver"] = dict(IMPLOSION_DEFAULTS["solver"], contact=False)
+IMPLOSION_DEFAULTS["shell_contact"] = {"enabled": True}
+
+
+# -- geometry ------------------------------------------------------------------------------
+def _shell_geometry(case):
+    R, t, L = SC._geometry(case)
+    return R, t, L, R + t / 2.0
+
+
+def _segments(lengths, h):
+    return [max(1, int(round(seg / h))) for seg in lengths]
+
+
+def fluid_nodes(case):
+    """Host-side node coordinates ``(r_nodes, z_nodes, z_a, z_b)`` (m) of the fluid grid;
+    the caps are at ``z_a``, ``z_b``."""
+    from ..grid import progressive_nodes
+
+    st, g = case["setup"], case["grid"]
+    R, t, L, Ro = _shell_geometry(case)
+    h = float(g["cell_size"])
+    ratio = float(g["ratio"])
+    if st["kind"] == "semi-confined":
+        Rc = 0.5 * float(st["confinement_inner_diameter"])
+        zmid = float(st["mid_height"])
+        za, zb = zmid - L / 2, zmid + L / 2
+        top = float(st["confinement_length"])
+        rn = np.asarray(progressive_nodes([0.0, Rc], [max(1, int(round(Rc / h)))], [1.0]))
+        zr = min(zb + float(g["refined_length"]), top)
+        pts, cells, rts = [0.0, za, zb, zr], _segments([za, L, zr - zb], h), [1.0, 1.0, 1.0]
+        if top > zr + 1e-12:
+            n = _graded_cells(top - zr, h, ratio)
+            pts.append(top)
+            cells.append(n)
+            rts.append(ratio)
+        zn = np.asarray(progressive_nodes(pts, cells, rts, field="grid.z"))
+        return rn, zn, za, zb
+    Rd, H = float(st["domain_radius"]), float(st["domain_half_length"])
+    za, zb = -L / 2, L / 2
+    r1 = min(Rd, Ro + float(g["refined_length"]))
+    rp, rc, rr = [0.0, r1], [max(1, int(round(r1 / h)))], [1.0]
+    if Rd > r1 + 1e-12:
+        rp.append(Rd)
+        rc.append(_graded_cells(Rd - r1, h, ratio))
+        rr.append(ratio)
+    rn = np.asarray(progressive_nodes(rp, rc, rr, field="grid.r"))
+    z1 = min(H, zb + float(g["refined_length"]))
+    zp = [-z1, za, zb, z1]
+    zc = _segments([z1 - zb, L, z1 - zb], h)
+    zr_ = [1.0, 1.0, 1.0]
+    if H > z1 + 1e-12:
+        n = _graded_cells(H - z1, h, ratio)
+        zp = [-H] + zp + [H]
+        zc = [n] + zc + [n]
+        zr_ = [1.0 / ratio] + zr_ + [ratio]
+    zn = np.asarray(progressive_nodes(zp, zc, zr_, field="grid.z"))
+    return rn, zn, za, zb
+
+
+def _graded_cells(length, h, ratio):
+    if abs(ratio - 1.0) < 1e-9:
+        return max(1, int(round(length / h)))
+    return max(1, int(round(math.log(1.0 + length * (ratio - 1.0) / h) / math.log(ratio))))
+
+
+def default_sensors(case):
+    st = case["setup"]
+    if st["kind"] == "semi-confined":
+        Rc = 0.5 * float(st["confinement_inner_diameter"])
+        return {"sensor2": [Rc, float(st["mid_height"])]}
+    return {"sensor2": [0.089, 0.0]}
+
+
+def sensor_table(case):
+    return dict(case["sensors"]) if case["sensors"] else default_sensors(case)
+
+
+# -- validation ---------------------------------------------------------------------------
+def validate(case):
+    """Shell checks (as ``jaximplode collapse``) plus the fluid set-up; raises
+    :class:`InputError` naming the field, before any compile."""
+    SC.validate(case)
+    build_material("water", case["water"])
+    st = case["setup"]
+    if st["kind"] not in ("semi-confined", "free-field"):
+        raise InputError("setup.kind", st["kind"], '"semi-confined" or "free-field"')
+    if st["open_end"] not in ("reservoir", "nonreflecting"):
+        raise InputError("setup.open_end", st["open_end"], '"reservoir" or "nonreflecting"')
+    R, t, L, Ro = _shell_geometry(case)
+    h = float(case["grid"]["cell_size"])
+    if not h > 0:
+        raise InputError("grid.cell_size", h, "> 0 m")
+    if 2 * Ro / h < 8:
+        raise InputError(
+            "grid.cell_size", h, f"<= {2 * Ro / 8:.4g} m (8 cells across the tube's diameter)"
+        )
+    if not float(case["grid"]["ratio"]) >= 1.0:
+        raise InputError("grid.ratio", case["grid"]["ratio"], ">= 1 (growth per cell)")
+    if st["kind"] == "semi-confined":
+        Rc = 0.5 * float(st["confinement_inner_diameter"])
+        if not Rc > 0:
+            raise InputError("setup.confinement_inner_diameter", 2 * Rc, "> 0 m")
+        if Ro + 2 * h > Rc:
+            raise InputError(
+                "setup.confinement_inner_diameter",
+                2 * Rc,
+                f"> {2 * (Ro + 2 * h):.4g} m: the tube (outer radius {Ro:.4g} m) must clear the "
+                "confinement wall by two cells",
+            )
+        zmid, top = float(st["mid_height"]), float(st["confinement_length"])
+        if zmid - L / 2 < 2 * h or zmid + L / 2 > top - 2 * h:
+            raise InputError(
+                "setup.mid_height",
+                zmid,
+                f"in [{L / 2 + 2 * h:.4g}, {top - L / 2 - 2 * h:.4g}] m: the tube must lie "
+                "inside the confinement, two cells from its ends",
+            )
+    else:
+        Rd, H = float(st["domain_radius"]), float(st["domain_half_length"])
+        if Rd < Ro + 4 * h:
+            raise InputError("setup.domain_radius", Rd, f">= {Ro + 4 * h:.4g} m (the tube inside)")
+        if H < L / 2 + 4 * h:
+            raise InputError(
+                "setup.domain_half_length", H, f">= {L / 2 + 4 * h:.4g} m (the tube inside)"
+            )
+    ld = case["loading"]
+    if not float(ld["trigger_overpressure"]) >= 0:
+        raise InputError("loading.trigger_overpressure", ld["trigger_overpressure"], ">= 0")
+    if not float(ld["trigger_time"]) > 0:
+        raise InputError("loading.trigger_time", ld["trigger_time"], "> 0 s")
+    cfl = float(case["numerics"]["cfl"])
+    if not 0 < cfl <= 1:
+        raise InputError("numerics.cfl", cfl, "a Courant number in (0, 1]")
+    if not float(case["run"]["t_end"]) > 0:
+        raise InputError("run.t_end", case["run"]["t_end"], "> 0 s")
+    pm = float(case["coupling"]["phi_mix"])
+    if not 0 < pm <= 1:
+        raise InputError("coupling.phi_mix", pm, "in (0, 1]")
+    rn, zn, za, zb = fluid_nodes(case)
+    for name, pos in sensor_table(case).items():
+        f = f"sensors.{name}"
+        if not (isinstance(pos, (list, tuple)) and len(pos) == 2):
+            raise InputError(f, pos, "a position [r, z] (m)")
+        r, z = float(pos[0]), float(pos[1])
+        if not (rn[0] <= r <= rn[-1] and zn[0] <= z <= zn[-1]):
+            raise InputError(
+                f,
+                pos,
+                f"inside the water: r in [0, {rn[-1]:.4g}], z in [{zn[0]:.4g}, {zn[-1]:.4g}]",
+            )
+        if za <= z <= zb and r < Ro:
+            raise InputError(
+                f, pos, f"outside the tube (r >= {Ro:.4g} m for z in [{za:.4g}, {zb:.4g}])"
+            )
+
+
+# -- the predictor and the calibration ------------------------------------------------------
+def _x64(case):
+    return jax.enable_x64(True) if case["solver"]["dtype"] == "float64" else SC._nullcontext()
+
+
+def _ramp(case):
+    s = case["solver"]
+    return dict(
+        fast_periods=s["fast_periods"],
+        slow_periods=s["slow_periods"],
+        fast_fraction=s["fast_fraction"],
+        overshoot=s["overshoot"],
+        damping_ratio=s["damping_ratio"],
+    )
+
+
+def predict(case):
+    """The structure-only collapse prediction of the case's tube: a
+    :class:`~jaximplode.shell.CollapseResult` (positions in the shell's own frame)."""
+    from ..shell.collapse import predict_collapse
+
+    with _x64(case):
+        model = SC.build_model(case, contact=False)
+        return predict_collapse(
+            model, ramp=_ramp(case), max_ramps=case["solver"]["max_ramps"], linear=False
+        )
+
+
+def calibrate(case, *, log=None):
+    """Fit ``tube.thickness`` (outer diameter kept) so that the predictor collapses at
+    ``calibration.target_collapse_pressure`` (Pa, overpressure). Newton steps on ln p_c(ln t),
+    the slope by forward mode through a predictor run of the same length. Returns
+    ``(thickness (m), list of (thickness, p_c, d ln p_c / d ln t))``."""
+    from ..shell.collapse import peak_pressure, ramp_settings
+
+    cal = case["calibration"]
+    target = float(cal["target_collapse_pressure"])
+    tol = float(cal["tolerance"])
+    c = copy.deepcopy(case)
+    hist = []
+    for _ in range(int(cal["max_iterations"])):
+        t = float(c["tube"]["thickness"])
+        res = predict(c)
+        with _x64(c):
+            model = SC.build_model(c, contact=False)
+            rs = ramp_settings(model, **_ramp(c))
+            dtype = model.X.dtype
+
+            def pc(tt, c=c, rs=rs, n=int(res.steps)):
+                return peak_pressure(SC.build_model(c, contact=False, thickness=tt), rs, n)
+
+            p, dp = jax.jvp(pc, (jnp.asarray(t, dtype),), (jnp.asarray(1.0, dtype),))
+        slope = float(dp) * t / float(p)
+        hist.append((t, res.collapse_pressure, slope))
+        if log:
+            log(
+                f"calibration: t = {t * 1e3:.5f} mm -> p_c = {res.collapse_pressure / 1e6:.4f} "
+                f"MPa (d ln p / d ln t = {slope:.3f})"
+            )
+        if abs(res.collapse_pressure / target - 1.0) < tol:
+            return t, hist
+        if not slope > 0.5:
+            raise UnphysicalError(
+                f"calibration: d ln p_c / d ln t = {slope:.3g} at t = {t} m is not positive; "
+                "the collapse pressure does not respond to the thickness"
+            )
+        c["tube"]["thickness"] = t * (target / res.collapse_pressure) ** (1.0 / slope)
+    return float(c["tube"]["thickness"]), hist
+
+
+# -- the coupled model ---------------------------------------------------------------------
+def _dtype(name):
+    return jnp.float64 if name == "float64" else jnp.float32
+
+
+def build_coupled(
+    case, dtype, shell_x0, shell_hist0, p_hold, *, thickness=None, E=None, ovality=None
+):
+    """``(CoupledSolver, CoupledState, Sensors)`` of a validated case: the shell starts at
+    `shell_x0` / `shell_hist0` (its own frame, e.g. the predictor's pre-collapse
+    equilibrium), the water at rest at `p_hold` (Pa, absolute). `thickness`, `E`,
+    `ovality` may be traced (design gradients)."""
+    import dataclasses
+
+    import equinox as eqx
+
+    from ..coupling import AddedMass, CoupledSolver, column_maps
+    from ..fluid import boundary as B
+    from ..fluid.diagnostics import Sensors
+    from ..fluid.model import FluidModel
+    from ..fluid.reconstruction import MUSCL, FirstOrder, Minmod, MonotonizedCentral, VanLeer
+    from ..fluid.solver import FluidSolver
+    from ..grid import Grid
+    from ..shell.dynamics import NodalPressure, init_state
+
+    dt_ = _dtype(dtype)
+    rn, zn, za, zb = fluid_nodes(case)
+    grid = Grid((jnp.asarray(rn, dt_), jnp.asarray(zn, dt_)), "axisymmetric")
+    water = build_material("water", case["water"])
+    water = jax.tree.map(lambda v: jnp.asarray(v, dt_) if eqx.is_inexact_array(v) else v, water)
+    model = FluidModel((water,), ("water",), 2)
+    ld, st = case["loading"], case["setup"]
+    p_hold = jnp.asarray(p_hold, dt_)
+    times = jnp.asarray([0.0, float(ld["trigger_time"])], dt_)
+    p_t = p_hold * jnp.asarray([1.0, 1.0 + float(ld["trigger_overpressure"])], dt_)
+    if st["kind"] == "semi-confined":
+        top = (
+            B.Reservoir(p_res=p_t, times=times)
+            if st["open_end"] == "reservoir"
+            else B.PressureInlet(p_far=p_t, times=times)
+        )
+        bcs = ((B.Axis(), B.Wall()), (B.Wall(), top))
+    else:
+        far = B.PressureInlet(p_far=p_t, times=times)
+        bcs = ((B.Axis(), far), (far, far))
+    num = case["numerics"]
+    lim = {"van-leer": VanLeer, "minmod": Minmod, "mc": MonotonizedCentral}
+    if num["limiter"] not in lim:
+        raise InputError("numerics.limiter", num["limiter"], ", ".join(lim))
+    if num["reconstruction"] not in ("muscl", "first-order"):
+        raise InputError("numerics.reconstruction", num["reconstruction"], "muscl, first-order")
+    rec = MUSCL(lim[num["limiter"]]()) if num["reconstruction"] == "muscl" else FirstOrder()
+    fluid = FluidSolver(model, grid, bcs, reconstruction=rec, cfl=float(num["cfl"]))
+    # the shell, in the fluid's frame (its axis the fluid's axis, its low cap at z_a)
+    c = copy.deepcopy(case)
+    c["solver"]["dtype"] = dtype
+    contact = bool(case["shell_contact"]["enabled"])
+    shell = SC.build_model(c, contact=contact, thickness=thickness, E=E, ovality=ovality)
+    shift = jnp.asarray([0.0, 0.0, za], dt_)
+    shell = dataclasses.replace(shell, X=shell.X + shift)
+    x0 = jnp.asarray(shell_x0, dt_) + shift
+    hist0 = jax.tree.map(lambda v: jnp.asarray(v, dt_), shell_hist0)
+    R, t, L, Ro = _shell_geometry(case)
+    Wc, Wr, j0, j1 = column_maps(zn, za, L, shell.n_z)
+    cp = case["coupling"]
+    am = AddedMass.build(shell, water.rho0, enabled=bool(cp["added_mass"]))
+    n_sub = int(cp["shell_substeps"])
+    if n_sub <= 0:
+        dtf = float(num["cfl"]) * float(np.min(np.diff(zn).min())) / float(case["water"]["C"])
+        dts = float(shell.stable_dt(float(cp["shell_safety"])))
+        n_sub = max(1, math.ceil(dtf / dts))
+    cs = CoupledSolver(
+        fluid,
+        shell,
+        jnp.asarray(za, dt_),
+        jnp.asarray(Wc, dt_),
+        jnp.asarray(Wr, dt_),
+        am,
+        jnp.asarray(float(cp["shell_safety"]), dt_),
+        jnp.asarray(float(cp["relaxation"]), dt_),
+        n_sub=n_sub,
+        iterations=int(cp["iterations"]),
+        phi_mix=float(cp["phi_mix"]),
+    )
+    rho_w = _water_density_at(water, p_hold)
+    q = jnp.stack(
+        [
+            jnp.full(grid.shape, rho_w, dt_),
+            jnp.zeros(grid.shape, dt_),
+            jnp.zeros(grid.shape, dt_),
+            jnp.full(grid.shape, p_hold, dt_),
+        ]
+    )
+    U0 = model.prim_to_cons(q)
+    s0 = init_state(
+        shell, NodalPressure(jnp.full(shell.X.shape[:2], p_hold)), x0=x0, dt=1e-7, hist0=hist0
+    )
+    state = cs.init(U0, s0)
+    names = tuple(sensor_table(case))
+    pos = jnp.asarray([sensor_table(case)[n] for n in names], dt_)
+    return cs, state, Sensors(pos, names)
+
+
+def _water_density_at(water, p):
+    """Density (kg/m^3) of water compressed to pressure `p` (Pa) on its reference curve
+    (zero internal energy): Newton steps on ``ref_pressure(rho) = p``."""
+    rho = water.rho_ref * (1.0 + p / (water.rho_ref * water.sound_speed_sq(water.rho_ref, 0.0)))
+    for _ in range(4):
+        val, d = jax.jvp(water.ref_pressure, (rho,), (jnp.ones_like(rho),))
+        rho = rho - (val - p) / d
+    return rho
+
+
+# -- running ------------------------------------------------------------------------------
+def _host(tree):
+    return jax.tree.map(np.asarray, tree)
+
+
+def run_coupled(cs, state, sensors, *, t_end, snapshots, block_steps, max_steps, progress=False):
+    """Host loop over jitted blocks of coupled steps: stops at `t_end` (s), at a failure or at
+    `max_steps`; snapshots (fluid primitives, shell nodes) at `snapshots` times. Returns
+    ``(state, history dict (valid steps), snapshots list of (t, prim, x))``; a
+    ``KeyboardInterrupt`` carries the partial results in ``args[0]``."""
+    import equinox as eqx
+
+    from ..coupling.coupled import advance
+
+    m = cs.fluid.model
+    targets = sorted(float(t) for t in snapshots if 0 < float(t) <= t_end)
+    if not targets or targets[-1] < t_end:
+        targets.append(float(t_end))
+    r0 = _host(cs.reductions(state, sensors))
+    chunks = [{k: np.asarray(v)[None] for k, v in r0.items()} | {"valid": np.ones(1, bool)}]
+    snaps = [
+        (float(state.fluid.t), np.asarray(m.cons_to_prim(state.fluid.U)), np.asarray(state.shell.x))
+    ]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=100.0,
+            unit="%",
+            desc="implosion",
+            leave=False,
+            bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
+        )
+    try:
+        for tgt in targets:
+            while float(state.fluid.t) < tgt * (1 - 1e-12) and int(state.fluid.result) == RC.OK:
+                if int(state.fluid.step) >= max_steps:
+                    state = eqx.tree_at(
+                        lambda s: s.fluid.result, state, jnp.asarray(RC.MAX_STEPS, jnp.int32)
+                    )
+                    break
+                tb = float(state.fluid.t)
+                state, h = advance(
+                    cs, state, jnp.asarray(tgt, state.fluid.t.dtype), sensors, block_steps
+                )
+                chunks.append(_host(h))
+                if bar is not None:
+                    bar.update(100.0 * (float(state.fluid.t) - tb) / t_end)
+                if float(state.fluid.t) == tb:
+                    break
+            snaps.append(
+                (
+                    float(state.fluid.t),
+                    np.asarray(m.cons_to_prim(state.fluid.U)),
+                    np.asarray(state.shell.x),
+                )
+            )
+            if int(state.fluid.result) != RC.OK:
+                break
+    except KeyboardInterrupt as exc:
+        raise KeyboardInterrupt((state, _cat(chunks), snaps)) from exc
+    finally:
+        if bar is not None:
+            bar.close()
+    return state, _cat(chunks), snaps
+
+
+def _cat(chunks):
+    h = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
+    keep = h.pop("valid")
+    return {k: v[keep] for k, v in h.items()}
+
+
+def diagnose(cs, state) -> str:
+    from ..simulate import diagnose as fluid_diagnose
+
+    return fluid_diagnose(cs.fluid, state.fluid)
+
+
+def run(case, *, dtype="float32", progress=False, log=None) -> RunOutput:
+    """Calibrate (if asked), predict, then run the coupled implosion; a RunOutput."""
+    import sys
+
+    log = log or (lambda msg: print(msg, file=sys.stderr) if progress else None)
+    t_wall = time.perf_counter()
+    validate(case)
+    case = copy.deepcopy(case)
+    info = {}
+    if float(case["calibration"]["target_collapse_pressure"]) > 0:
+        t_fit, hist = calibrate(case, log=log)
+        info["calibrated_thickness"] = t_fit
+        info["calibration_iterations"] = len(hist)
+        info["uncalibrated_thickness"] = float(case["tube"]["thickness"])
+        case["tube"]["thickness"] = t_fit
+    t0 = time.perf_counter()
+    pred = predict(case)
+    info["predictor_wall_time_s"] = time.perf_counter() - t0
+    if log:
+        log(
+            f"predictor: p_c = {pred.collapse_pressure / 1e6:.4f} MPa, n = {pred.lobes}, "
+            f"{info['predictor_wall_time_s']:.1f} s"
+        )
+    p_hold = float(pred.collapse_pressure_absolute)
+    sp = pred.state_at_peak
+    cs, st0, sensors = build_coupled(case, dtype, sp.x, sp.hist, p_hold)
+    r = case["run"]
+    t_end = float(r["t_end"])
+    snaps = [t_end * (i + 1) / int(r["snapshots"]) for i in range(int(r["snapshots"]))]
+    status, diagnosis = "done", None
+    t0 = time.perf_counter()
+    try:
+        state, H, S = run_coupled(
+            cs,
+            st0,
+            sensors,
+            t_end=t_end,
+            snapshots=snaps,
+            block_steps=int(case["numerics"]["block_steps"]),
+            max_steps=int(r["max_steps"]),
+            progress=progress,
+        )
+    except KeyboardInterrupt as exc:
+        state, H, S = exc.args[0]
+        out = to_output(case, cs, sensors, H, S, "interrupted", None, pred, info)
+        raise KeyboardInterrupt(out) from None
+    info["coupled_wall_time_s"] = time.perf_counter() - t0
+    if int(state.fluid.result) != RC.OK:
+        status, diagnosis = "unphysical", diagnose(cs, state)
+    out = to_output(case, cs, sensors, H, S, status, diagnosis, pred, info)
+    out.summary["wall_time_total_s"] = time.perf_counter() - t_wall
+    return out
+
+
+def collapse_onset(H, radius, deflection):
+    """First time (s) the mid-length section's inner-most node has moved in by
+    `deflection` of the radius, or None."""
+    idx = np.nonzero(H["r_min"] < (1.0 - deflection) * radius)[0]
+    return float(H["t"][idx[0]]) if idx.size else None
+
+
+def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutput:
+    from ..shell.collapse import lobe_count
+
+    time_ = H["t"]
+    R, t, L, Ro = _shell_geometry(case)
+    onset = collapse_onset(H, R, float(case["run"]["deflection"]))
+    if status == "done" and onset is None:
+        status = "no-collapse"
+    sens = {
+        n: (tuple(float(v) for v in np.asarray(sensors.positions[i])), H["sensors"][:, i])
+        for i, n in enumerate(sensors.names)
+    }
+    energy = {
+        "fluid_kinetic": H["fluid_kinetic"],
+        "fluid_kinetic_lobes": H["fluid_kinetic_lobes"],
+        "shell_strain": H["shell_strain"],
+        "shell_plastic": H["shell_plastic"],
+        "shell_kinetic": H["shell_kinetic"],
+        "contact": H["contact"],
+        "external_work": H["fluid_work_on_shell"],
+        "air_internal": H["air_energy"],
+    }
+    totals = {
+        "mass_water": H["fluid_mass"],
+        "energy": H["fluid_energy"],
+        "air_volume": H["air_volume"],
+        "air_pressure": H["air_pressure"],
+        "excluded_volume": H["excluded_volume"],
+        "contact_force": H["contact_force"],
+        "wall_pressure_mid": H["wall_pressure_mid"],
+        "r_min": H["r_min"],
+        "r_max": H["r_max"],
+    }
+    g = cs.fluid.grid
+    m = cs.fluid.model
+    fields, shell = {}, None
+    if S:
+        ts = np.array([s[0] for s in S])
+        Q = np.stack([s[1] for s in S])
+        X = np.stack([s[2] for s in S])
+        phis = np.stack([np.asarray(cs.geometry(cs.radii(jnp.asarray(x))).phi) for x in X])
+        fields = {
+            "time": ts,
+            "coords": {a: np.asarray(g.centres(i)) for i, a in enumerate(g.axis_names)},
+            "density": np.where(phis > 0, Q[:, 0], np.nan),
+            "pressure": np.where(phis > 0, Q[:, m.i_E], np.nan),
+            "velocity": np.moveaxis(np.where(phis[:, None] > 0, Q[:, 1:3], np.nan), 1, -1),
+            "volume_fraction": {"water": phis},
+        }
+        shell = {"time": ts, "positions": X, "thickness": np.asarray(cs.shell.thickness)}
+    summary = {
+        "collapse_pressure": float(pred.collapse_pressure),
+        "collapse_pressure_absolute": float(pred.collapse_pressure_absolute),
+        "loading_pressure_final": float(pred.collapse_pressure_absolute)
+        * (1.0 + float(case["loading"]["trigger_overpressure"])),
+        "lobes": int(lobe_count(cs.shell, jnp.asarray(S[-1][2]))) if S else -1,
+        "lobes_predictor": int(pred.lobes),
+        "peak_fluid_speed": float(np.max(H["max_speed"])),
+        "final_time": float(time_[-1]),
+        "steps": int(len(time_) - 1),
+        "shell_substeps": int(cs.n_sub),
+        "air_mass_change": 0.0,
+    }
+    if onset is not None:
+        summary["collapse_time"] = onset
+    for i, n in enumerate(sensors.names):
+        p = H["sensors"][:, i]
+        j = int(np.argmax(p))
+        summary[f"peak_pressure_{n}"] = float(p[j])
+        summary[f"peak_time_{n}"] = float(time_[j])
+        summary[f"min_pressure_{n}"] = float(np.min(p))
+    m0 = float(H["fluid_mass"][0])
+    summary["mass_change_water"] = float((H["fluid_mass"][-1] - m0) / m0)
+    # leakage: the volume the fluid grid gives up vs the change of the shell's outer volume
+    dv_fluid = H["excluded_volume"] - H["excluded_volume"][0]
+    dv_shell = H["air_volume"] - H["air_volume"][0]
+    scale = max(float(np.max(np.abs(dv_shell))), 1e-30)
+    summary["leakage"] = float(np.max(np.abs(dv_fluid - dv_shell)) / scale)
+    summary.update(info)
+    return RunOutput(
+        status=status,
+        time=time_,
+        sensors=sens,
+        energy=energy,
+        totals=totals,
+        fields=fields,
+        shell=shell,
+        summary=summary,
+        diagnosis=diagnosis,
+        plots=("sensors", "energy", "fields", "implosion"),
+    )
+
+
+IMPLOSION = register_kind(
+    CaseKind(
+        name="implosion",
+        defaults=IMPLOSION_DEFAULTS,
+        run=run,
+        collapse=SC.collapse,
+        validate=validate,
+        open_keys=("imperfections.modes", "sensors"),
+    )
+)

@@ -1,0 +1,430 @@
+"""Two-way coupling of the Lagrangian shell and the 2D axisymmetric Eulerian fluid.
+
+**Method.** The shell is a moving impermeable wall to the fluid, treated by the conservative
+cut-cell embedded boundary of :mod:`jaximplode.coupling.embedded`: the fluid sees, in each of
+its axial columns, the area enclosed by the shell's outer surface at that station as a body
+of revolution of equivalent radius ``R_j = sqrt(A_j / pi)``; the rigid end caps are the steps
+where the body ends. The wall pressure of each column (the wall-Riemann pressure the fluid
+flux uses, so the work exchanged is the same on both sides) loads the shell; the shell's
+non-axisymmetric motion carries the potential-flow added mass of the water
+(:mod:`jaximplode.coupling.added_mass`). The air inside is the shell's adiabatic gas, whose
+volume is the exact enclosed volume, so no air can leak into the water or vice versa.
+
+**Why a cut-cell embedded boundary.** Penalty coupling (LS-DYNA's constrained
+Lagrange-in-solid, used by the study) needs a penalty stiffness and leaks in proportion to
+it; an immersed boundary smears the wall over a few cells and is not conservative. The
+cut-cell method is conservative, sharp, its leakage is zero by construction, and with a
+cylinder per column every geometric quantity is exact and differentiable in R. What remains
+is the mapping error between the shell's true volume and the fluid's columns, measured and
+reported as the *leakage* (:func:`volume_mismatch`).
+
+**Time stepping (partitioned, explicit, staggered).** Per fluid step ``dt`` (the CFL step,
+bounded by `n_sub` stable shell steps): the shell advances `n_sub` central-difference
+sub-steps under the wall pressure of the fluid state at the start of the step; the new radii
+give the wall velocity ``w = (R^{n+1} - R^n) / dt``, which keeps the swept volume exact; then
+the fluid takes its SSP-RK3 step with the geometry at the stage times (linear in time) and the
+extensive update + mixing. Explicit staggering is stable here because the fluid's added
+impedance in one step, ``rho c dt``, is below the shell's areal mass ``rho_s t`` (0.25 for the
+specimen at 2 mm cells); the lobe modes' added mass, which is larger than the shell mass, is
+taken implicitly in the shell's mass matrix.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .. import results as RC
+from ..fluid.solver import FluidSolver, FluidState
+from ..shell.dynamics import ShellState, _forces, kinetic_energy
+from ..shell.model import ShellModel
+from .added_mass import AddedMass
+from .embedded import (
+    EmbeddedGeometry,
+    cut_state,
+    embedded_geometry,
+    embedded_rhs,
+    mix,
+    wall_pressure,
+)
+
+__all__ = [
+    "CoupledSolver",
+    "CoupledState",
+    "station_areas",
+    "column_maps",
+]
+
+
+def station_areas(shell: ShellModel, x):
+    """Area (m^2) enclosed by the shell's mid-surface at each node row ``(n_z,)`` (the
+    polygon of the row's nodes). The fluid sees the mid-surface, as the shell's own loads do
+    (the predictor's equilibrium holds unchanged in the coupled run); the wall's own volume,
+    pi D t per length (2 % of the section for D/t = 44), is not displaced."""
+    xy = x[..., :2]
+    nxt = jnp.roll(xy, -1, axis=0)
+    return 0.5 * jnp.sum(xy[..., 0] * nxt[..., 1] - nxt[..., 0] * xy[..., 1], axis=0)
+
+
+def column_maps(z_nodes, z0, length, n_z):
+    """Host-side maps between the shell's node rows (at ``z0 + k L/(n_z-1)``) and the fluid's
+    axial columns: ``W_col (nzf, n_z)`` interpolates row areas linearly to column centres,
+    ``W_row (n_z, nzf)`` is its length-weighted transpose, normalised (the row pressure that
+    does the same work); columns ``j0 .. j1-1`` are inside the body, whose caps lie on fluid
+    nodes."""
+    zn = np.asarray(z_nodes, float)
+    zc = 0.5 * (zn[1:] + zn[:-1])
+    z0, L = float(z0), float(length)
+    j0 = int(np.argmin(np.abs(zn - z0)))
+    j1 = int(np.argmin(np.abs(zn - (z0 + L))))
+    zs = z0 + np.linspace(0.0, L, n_z)
+    W_col = np.zeros((zc.size, n_z))
+    for j in range(j0, j1):
+        s = (zc[j] - z0) / L * (n_z - 1)
+        k = min(int(np.floor(s)), n_z - 2)
+        f = s - k
+        W_col[j, k] += 1.0 - f
+        W_col[j, k + 1] += f
+    # the row loads are the work-conjugate (transpose) of the column areas, so the fluid and
+    # the shell exchange exactly the work -sum_j p_j dV_j (a point interpolation instead fed
+    # energy into row-scale breathing modes and went unstable)
+    dz = np.diff(zn)
+    WT = W_col.T * dz[None, :]
+    W_row = WT / np.maximum(WT.sum(axis=1, keepdims=True), 1e-300)
+    return W_col, W_row, j0, j1
+
+
+def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, c0):
+    """One central-difference step of the shell (as :func:`jaximplode.shell.dynamics.step`)
+    with the water's added mass and the breathing-mode radiation impedance ``c0`` ``(nz,)``
+    (N s/m per node) taken implicitly in the second half-kick."""
+    vh = (s.v + 0.5 * h * am(s.f + am.breathing_damping(s.v, c0))) * model.free
+    x = s.x + h * vh
+    t = s.t + h
+    f, fe, hist, eps, U, Wp, Ec, V, p = _forces(model, x, s.hist, s.eps, t, load, h)
+    v = am.kick(vh, f, h, c0)
+    Wext = s.Wext + 0.5 * jnp.sum((s.f_ext + fe) * (x - s.x))
+    Wd = s.Wd - h * jnp.sum(am.breathing_damping(0.5 * (s.v + v), c0) * 0.5 * (s.v + v))
+    return eqx.tree_at(
+        lambda q: (
+            q.x,
+            q.v,
+            q.hist,
+            q.eps,
+            q.f,
+            q.f_ext,
+            q.t,
+            q.p,
+            q.V,
+            q.U,
+            q.Wp,
+            q.Ec,
+            q.Wext,
+            q.Wd,
+        ),
+        s,
+        (x, v, hist, eps, f, fe, t, p, V, U, Wp, Ec, Wext, Wd),
+    )
+
+
+class StationLoad(eqx.Module):
+    """The fluid's load on the shell, work-conjugate to the fluid's view of the body:
+    with ``V_j = A_j dz_j`` the volume column ``j`` sees and ``A_j = sum_k W_col[j, k] A_k``,
+    the work ``-sum_j p_j dV_j = -sum_k P_k dA_k`` with ``P_k = sum_j W_col[j, k] dz_j p_j``
+    (Pa m), so the nodal force is ``-d(sum_k P_k A_k(x))/dx`` plus the cap pressures `p_cap`
+    (Pa) on the caps. (Face-by-face nodal pressures instead average neighbouring rows, which
+    hides the row-alternating breathing mode from the load: it then drew energy from the
+    fluid without bound, measured.)"""
+
+    P: jax.Array
+    p_cap: jax.Array
+    p_mean: jax.Array
+
+    def pressure(self, t, V, x):
+        return self.p_mean
+
+    def force(self, model, x):
+        def work(y):
+            _, c0, cn = model.face_volumes(y)
+            return (
+                jnp.sum(self.P * station_areas(model, y))
+                + self.p_cap[0] * c0
+                + (self.p_cap[1] * cn)
+            )
+
+        return -jax.grad(work)(x)
+
+
+class CoupledState(eqx.Module):
+    """The carry: fluid (cell averages), shell, the column radii ``R`` (m) and wall
+    velocities ``w`` (m/s), and the work the fluid did on the shell ``W_fs`` (J)."""
+
+    fluid: FluidState
+    shell: ShellState
+    R: jax.Array
+    w: jax.Array
+    W_fs: jax.Array
+    W_bd: jax.Array
+    J_res: jax.Array
+
+
+class CoupledSolver(eqx.Module):
+    """Fluid + shell + coupling.
+
+    **Fields:** `fluid` a 2D axisymmetric :class:`FluidSolver` (grid ``(r, z)``);
+    `shell` a :class:`ShellModel` whose axis is the fluid's axis and whose low end ring sits
+    at ``z = z0`` (m); `W_col`, `W_row` from :func:`column_maps`; `added_mass` an
+    :class:`AddedMass`; `n_sub` shell sub-steps per fluid step (static); `shell_safety`
+    the shell's stable-step safety factor; `phi_mix` the mixing threshold (static).
+    """
+
+    fluid: FluidSolver
+    shell: ShellModel
+    z0: jax.Array
+    W_col: jax.Array
+    W_row: jax.Array
+    added_mass: AddedMass
+    shell_safety: jax.Array
+    relaxation: jax.Array
+    n_sub: int = eqx.field(static=True, default=2)
+    iterations: int = eqx.field(static=True, default=2)
+    phi_mix: float = eqx.field(static=True, default=0.5)
+
+    # -- geometry ----------------------------------------------------------------------
+    def radii(self, x):
+        A = self.W_col @ station_areas(self.shell, x)
+        safe = jnp.where(A > 0, A, 1.0)
+        return jnp.where(A > 0, jnp.sqrt(safe / jnp.pi), 0.0)
+
+    def geometry(self, R) -> EmbeddedGeometry:
+        return embedded_geometry(self.fluid.grid, R)
+
+    def excluded_volume(self, R):
+        """Volume (m^3) the fluid grid sees occupied by the body."""
+        g = self.fluid.grid
+        geo = self.geometry(R)
+        return jnp.sum(g.volumes() * (1.0 - geo.phi)) * g.angular_factor
+
+    # -- state -------------------------------------------------------------------------
+    def init(self, U0, shell_state: ShellState, t0=0.0) -> CoupledState:
+        R = self.radii(shell_state.x)
+        geo = self.geometry(R)
+        vol = self.fluid.grid.volumes()
+        U, _ = mix(self.fluid.grid, geo, U0 * (vol * geo.phi)[None], self.phi_mix)
+        fs = self.fluid.init(U, t0)
+        shell_state = eqx.tree_at(lambda s: s.t, shell_state, jnp.asarray(t0, U0.dtype))
+        z = jnp.zeros((), U0.dtype)
+        return CoupledState(fs, shell_state, R, jnp.zeros_like(R), z, z, z)
+
+    def wall_pressures(self, U, R, w):
+        """Wall-Riemann pressure of each column's cut cell (Pa), and at the shell's rows."""
+        m = self.fluid.model
+        geo = self.geometry(R)
+        q = m.cons_to_prim(U)
+        qc = cut_state(q, geo)
+        p_col = wall_pressure(m, qc, w, qc[m.i_mom])
+        return p_col, self.W_row @ p_col
+
+    def shell_load(self, U, R, w):
+        """Column pressures ``J`` (Pa) and breathing impedances ``Z`` (Pa s/m) for the
+        shell: where the wall stays wetted, ``J = p - Z u_r`` of the cut cell with
+        ``Z = rho c`` (the ``Z w`` part is taken implicitly by the shell); where it would
+        cavitate (``J + Z w < p_cut`` at the last wall velocity), the cutoff and ``Z = 0``."""
+        m = self.fluid.model
+        geo = self.geometry(R)
+        q = m.cons_to_prim(U)
+        qc = cut_state(q, geo)
+        Z = m.density(qc) * m.sound_speed_prim(qc)
+        J = qc[m.i_E] - Z * qc[m.i_mom]
+        p_cut = jnp.max(jnp.stack([jnp.asarray(e.p_cut) for e in m.materials]))
+        wet = J + Z * w > p_cut
+        return jnp.where(wet, J, p_cut), jnp.where(wet, Z, 0.0)
+
+    def time_step(self, U, R):
+        geo = self.geometry(R)
+        rate = jnp.where(geo.phi > 0, self.fluid.signal_rates(U), 0.0)
+        dt_f = self.fluid.cfl / jnp.max(rate)
+        if self.fluid.dt_fixed is not None:
+            dt_f = jnp.asarray(self.fluid.dt_fixed, U.dtype)
+        dt_s = self.shell.stable_dt(self.shell_safety)
+        return jnp.minimum(dt_f, self.n_sub * dt_s), dt_f
+
+    # -- one coupled step ---------------------------------------------------------------
+    def _advance_shell(self, shell_state, J_col, Z_col, dt):
+        """`n_sub` shell sub-steps under column pressures `J_col` (Pa) with the breathing
+        impedance `Z_col` (Pa s/m) implicit."""
+        shell = self.shell
+        area = shell.radius * shell.dtheta * shell.dz
+        c0 = (self.W_row @ Z_col) * area
+        load = self.station_load(J_col)
+        h = dt / self.n_sub
+
+        def sub(s, _):
+            return shell_substep(shell, s, load, h, self.added_mass, c0), None
+
+        sh, _ = jax.lax.scan(sub, shell_state, None, length=self.n_sub)
+        return sh
+
+    def station_load(self, p_col):
+        dz = self.fluid.grid.widths(1)
+        P = self.W_col.T @ (dz * p_col)
+        rows = jnp.sum(self.W_col, axis=1) > 0
+        first = jnp.argmax(rows)
+        last = rows.shape[0] - 1 - jnp.argmax(rows[::-1])
+        p_cap = jnp.stack([p_col[first], p_col[last]])
+        return StationLoad(P, p_cap, jnp.sum(jnp.where(rows, p_col, 0.0)) / jnp.sum(rows))
+
+    def _advance_fluid(self, U, t, R0, R1, w, dt):
+        """SSP-RK3 on the extensive amounts with the geometry at the stage times. Returns the
+        new cell averages and the stage-weighted wall pressure of each column (Pa)."""
+        F, grid = self.fluid, self.fluid.grid
+        m = F.model
+        g0, g1, gh = self.geometry(R0), self.geometry(R1), self.geometry(0.5 * (R0 + R1))
+        Q0 = U * (grid.volumes() * g0.phi)[None]
+
+        def L(V, g, tt):
+            return embedded_rhs(F, V, tt, g, w)
+
+        def p_wall(V, g):
+            qc = cut_state(m.cons_to_prim(V), g)
+            return wall_pressure(m, qc, w, qc[m.i_mom])
+
+        Q1 = Q0 + dt * L(U, g0, t)
+        U1, Q1 = mix(grid, g1, Q1, self.phi_mix)
+        Q2 = 0.75 * Q0 + 0.25 * (Q1 + dt * L(U1, g1, t + dt))
+        U2, Q2 = mix(grid, gh, Q2, self.phi_mix)
+        Q3 = Q0 / 3.0 + (2.0 / 3.0) * (Q2 + dt * L(U2, gh, t + 0.5 * dt))
+        Un, _ = mix(grid, g1, Q3, self.phi_mix)
+        # SSP-RK3's effective weights of its three stage operators: 1/6, 1/6, 2/3
+        p_bar = (p_wall(U, g0) + p_wall(U1, g1) + 4.0 * p_wall(U2, gh)) / 6.0
+        return Un, p_bar, g1
+
+    def step(self, st: CoupledState, t1) -> CoupledState:
+        F, grid = self.fluid, self.fluid.grid
+        fs = st.fluid
+        U = fs.U
+        dt_c, _ = self.time_step(U, st.R)
+        dt = jnp.maximum(jnp.minimum(dt_c, t1 - fs.t), 0.0)
+        active = (fs.result == RC.OK) & (dt > 0)
+        dt = jnp.where(active, dt, 0.0)
+        safe_dt = jnp.where(dt > 0, dt, 1.0)
+        R0, t = st.R, fs.t
+        J, Z = self.shell_load(U, st.R, st.w)
+        # Fixed-point iterations on the interface pressure: the shell moves under
+        # J + Z w (Z implicit), the fluid answers with its stage-weighted wall pressure
+        # p_bar(w); the next pass uses J = p_bar - Z w. At convergence both sides exchange
+        # the same work; with one pass the lagged fluid reaction of the lumped cut cells
+        # fed energy into the shell's breathing modes (measured).
+        for k in range(self.iterations):
+            sh = self._advance_shell(st.shell, J, Z, dt)
+            R1 = self.radii(sh.x)
+            w = jnp.where(dt > 0, (R1 - R0) / safe_dt, 0.0)
+            Un, p_bar, g1 = self._advance_fluid(U, t, R0, R1, w, dt)
+            J_new = jnp.where(Z > 0, p_bar - Z * w, p_bar)
+            res = jnp.max(jnp.abs(J_new - J)) / jnp.maximum(jnp.max(jnp.abs(J)), 1.0)
+            J = J + self.relaxation * (J_new - J)
+        af = grid.angular_factor
+        wall = jnp.sum(self.geometry(0.5 * (R0 + R1)).wall_area, axis=0)
+        dW = dt * jnp.sum(p_bar * w * wall) * af
+        code, cell = self._check(Un, g1, sh)
+        fail = active & (code != RC.OK)
+        ok = active & ~fail
+        keep = lambda new, old: jnp.where(ok, new, old)
+        new_fluid = FluidState(
+            U=keep(Un, U),
+            t=keep(t + dt, t),
+            step=fs.step + ok.astype(jnp.int32),
+            result=jnp.where(fail, code, fs.result),
+            fail_cell=jnp.where(fail, cell, fs.fail_cell),
+            fail_step=jnp.where(fail, fs.step + 1, fs.fail_step),
+            fail_time=jnp.where(fail, t + dt, fs.fail_time),
+        )
+        return CoupledState(
+            fluid=new_fluid,
+            shell=jax.tree.map(keep, sh, st.shell),
+            R=keep(R1, R0),
+            w=keep(w, st.w),
+            W_fs=keep(st.W_fs - dW, st.W_fs),
+            W_bd=st.W_bd,
+            J_res=keep(res, st.J_res),
+        )
+
+    def _check(self, Un, geo, sh):
+        m = self.fluid.model
+        act = geo.phi > 0
+        rho = jnp.sum(Un[: m.nm], axis=0)
+        nanc = ~jnp.all(jnp.isfinite(Un), axis=0) & act
+        negr = (rho <= 0) & act
+        codes = jnp.where(nanc, RC.NAN, jnp.where(negr, RC.NEGATIVE_DENSITY, RC.OK))
+        flat = codes.reshape(-1)
+        idx = jnp.argmax(flat != RC.OK)
+        code, cell = flat[idx], idx.astype(jnp.int32)
+        shell_bad = ~jnp.all(jnp.isfinite(sh.x))
+        code = jnp.where((code == RC.OK) & shell_bad, RC.SHELL_INVALID, code)
+        return code, cell
+
+    # -- outputs -------------------------------------------------------------------------
+    def reductions(self, st: CoupledState, sensors):
+        F = self.fluid
+        m, g = F.model, F.grid
+        geo = self.geometry(st.R)
+        U = st.fluid.U
+        q = m.cons_to_prim(U)
+        vol = g.volumes() * geo.phi * g.angular_factor
+        rho = jnp.sum(U[: m.nm], axis=0)
+        u = q[m.i_mom : m.i_mom + m.nd]
+        speed2 = jnp.where(geo.phi > 0, jnp.sum(u**2, axis=0), 0.0)
+        sh, shell = st.shell, self.shell
+        xs = shell.cross_section(sh.x)
+        c = jnp.mean(xs[:, :2], axis=0)
+        r_mid = jnp.sqrt(jnp.sum((xs[:, :2] - c) ** 2, axis=-1))
+        f_c, _ = shell.contact_force(sh.x) if shell.contact else (jnp.zeros_like(sh.x), 0.0)
+        p_col, _ = self.wall_pressures(U, st.R, st.w)
+        return {
+            "t": st.fluid.t,
+            "sensors": sensors.sample(g, q[m.i_E]),
+            "fluid_kinetic": jnp.sum(0.5 * rho * speed2 * vol),
+            "fluid_kinetic_lobes": self.added_mass.kinetic_energy(sh.v),
+            "fluid_mass": jnp.sum(rho * vol),
+            "fluid_energy": jnp.sum(U[m.i_E] * vol),
+            "shell_strain": sh.U,
+            "shell_plastic": sh.Wp,
+            "shell_kinetic": kinetic_energy(shell, sh.v),
+            "contact": sh.Ec,
+            "shell_external_work": sh.Wext,
+            "shell_radiation_work": sh.Wd,
+            "fluid_work_on_shell": st.W_fs,
+            "air_volume": sh.V,
+            "air_pressure": shell.gas_pressure_at(sh.V),
+            "air_energy": shell.gas_energy(sh.V),
+            "excluded_volume": self.excluded_volume(st.R),
+            "contact_force": jnp.sum(jnp.sqrt(jnp.sum(f_c**2, axis=-1))),
+            "r_min": jnp.min(r_mid),
+            "r_max": jnp.max(r_mid),
+            "max_speed": jnp.sqrt(jnp.max(speed2)),
+            "wall_pressure_mid": p_col[jnp.argmax(jnp.abs(self.W_row[shell.n_z // 2]))],
+            "interface_residual": st.J_res,
+            "min_pressure": jnp.min(jnp.where(geo.phi > 0, q[m.i_E], jnp.inf)),
+        }
+
+
+def block(cs: CoupledSolver, sensors, t1, n_steps: int):
+    """`n_steps` coupled steps towards `t1` (s), recording :meth:`reductions` each step."""
+
+    def body(st, _):
+        new = cs.step(st, t1)
+        out = cs.reductions(new, sensors)
+        out["valid"] = new.fluid.step > st.fluid.step
+        return new, out
+
+    def run(st):
+        return jax.lax.scan(body, st, None, length=n_steps)
+
+    return run
+
+
+@eqx.filter_jit
+def advance(cs: CoupledSolver, st: CoupledState, t_stop, sensors, n_steps: int):
+    return block(cs, sensors, t_stop, n_steps)(st)
