@@ -75,7 +75,7 @@ IMPLOSION_DEFAULTS: dict = {
         "domain_radius": 0.3,
         "domain_half_length": 0.45,
     },
-    "grid": {"cell_size": 0.002, "refined_length": 0.1, "ratio": 1.02},
+    "grid": {"cell_size": 0.0, "cells_across": 10, "refined_length": 0.1, "ratio": 1.02},
     "loading": {"trigger_overpressure": 0.02, "trigger_time": 1.0e-4},
     "coupling": {
         "added_mass": True,
@@ -100,6 +100,16 @@ def _shell_geometry(case):
     return R, t, L, R + t / 2.0
 
 
+def cell_size(case):
+    """The fluid cell size (m): ``grid.cell_size``, or if 0 the tube's outer diameter over
+    ``grid.cells_across``."""
+    h = float(case["grid"]["cell_size"])
+    if h > 0:
+        return h
+    D = float(case["tube"]["outer_diameter"])
+    return D / float(case["grid"]["cells_across"])
+
+
 def _segments(lengths, h):
     return [max(1, int(round(seg / h))) for seg in lengths]
 
@@ -111,7 +121,7 @@ def fluid_nodes(case):
 
     st, g = case["setup"], case["grid"]
     R, t, L, Ro = _shell_geometry(case)
-    h = float(g["cell_size"])
+    h = cell_size(case)
     ratio = float(g["ratio"])
     if st["kind"] == "semi-confined":
         Rc = 0.5 * float(st["confinement_inner_diameter"])
@@ -180,9 +190,11 @@ def validate(case):
     if st["open_end"] not in ("reservoir", "nonreflecting"):
         raise InputError("setup.open_end", st["open_end"], '"reservoir" or "nonreflecting"')
     R, t, L, Ro = _shell_geometry(case)
-    h = float(case["grid"]["cell_size"])
-    if not h > 0:
-        raise InputError("grid.cell_size", h, "> 0 m")
+    if float(case["grid"]["cell_size"]) < 0:
+        raise InputError("grid.cell_size", case["grid"]["cell_size"], "> 0 m, or 0 for auto")
+    if not float(case["grid"]["cells_across"]) > 0:
+        raise InputError("grid.cells_across", case["grid"]["cells_across"], "> 0")
+    h = cell_size(case)
     if 2 * Ro / h < 8:
         raise InputError(
             "grid.cell_size", h, f"<= {2 * Ro / 8:.4g} m (8 cells across the tube's diameter)"
@@ -498,6 +510,14 @@ def run_coupled(cs, state, sensors, *, t_end, snapshots, block_steps, max_steps,
     return state, _cat(chunks), snaps
 
 
+def _snap(m, state):
+    return (
+        float(state.fluid.t),
+        np.asarray(m.cons_to_prim(state.fluid.U)),
+        np.asarray(state.shell.x),
+    )
+
+
 def _cat(chunks):
     h = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
     keep = h.pop("valid")
@@ -590,7 +610,8 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         "shell_plastic": H["shell_plastic"],
         "shell_kinetic": H["shell_kinetic"],
         "contact": H["contact"],
-        "external_work": H["fluid_work_on_shell"],
+        "external_work": H["boundary_work"],
+        "fluid_work_on_shell": H["fluid_work_on_shell"],
         "air_internal": H["air_energy"],
     }
     totals = {

@@ -79,7 +79,6 @@ def column_maps(z_nodes, z0, length, n_z):
     z0, L = float(z0), float(length)
     j0 = int(np.argmin(np.abs(zn - z0)))
     j1 = int(np.argmin(np.abs(zn - (z0 + L))))
-    zs = z0 + np.linspace(0.0, L, n_z)
     W_col = np.zeros((zc.size, n_z))
     for j in range(j0, j1):
         s = (zc[j] - z0) / L * (n_z - 1)
@@ -278,14 +277,20 @@ class CoupledSolver(eqx.Module):
 
     def _advance_fluid(self, U, t, R0, R1, w, dt):
         """SSP-RK3 on the extensive amounts with the geometry at the stage times. Returns the
-        new cell averages and the stage-weighted wall pressure of each column (Pa)."""
+        new cell averages, the stage-weighted wall pressure of each column (Pa), the new
+        geometry and ``(boundary inflow power, wall power)`` (W), the rates by which the
+        step changes the fluid's total energy."""
         F, grid = self.fluid, self.fluid.grid
         m = F.model
         g0, g1, gh = self.geometry(R0), self.geometry(R1), self.geometry(0.5 * (R0 + R1))
         Q0 = U * (grid.volumes() * g0.phi)[None]
 
         def L(V, g, tt):
-            return embedded_rhs(F, V, tt, g, w)
+            dQ, e = embedded_rhs(F, V, tt, g, w)
+            e_in.append(e)
+            return dQ
+
+        e_in = []
 
         def p_wall(V, g):
             qc = cut_state(m.cons_to_prim(V), g)
@@ -298,11 +303,16 @@ class CoupledSolver(eqx.Module):
         Q3 = Q0 / 3.0 + (2.0 / 3.0) * (Q2 + dt * L(U2, gh, t + 0.5 * dt))
         Un, _ = mix(grid, g1, Q3, self.phi_mix)
         # SSP-RK3's effective weights of its three stage operators: 1/6, 1/6, 2/3
-        p_bar = (p_wall(U, g0) + p_wall(U1, g1) + 4.0 * p_wall(U2, gh)) / 6.0
-        return Un, p_bar, g1
+        pw = [p_wall(U, g0), p_wall(U1, g1), p_wall(U2, gh)]
+        aw = [jnp.sum(g.wall_area, axis=0) for g in (g0, g1, gh)]
+        p_bar = (pw[0] + pw[1] + 4.0 * pw[2]) / 6.0
+        power = (pw[0] * aw[0] + pw[1] * aw[1] + 4.0 * pw[2] * aw[2]) / 6.0 * w
+        e_bar = (e_in[0] + e_in[1] + 4.0 * e_in[2]) / 6.0
+        af = grid.angular_factor
+        return Un, p_bar, g1, (af * e_bar, af * jnp.sum(power))
 
     def step(self, st: CoupledState, t1) -> CoupledState:
-        F, grid = self.fluid, self.fluid.grid
+        grid = self.fluid.grid
         fs = st.fluid
         U = fs.U
         dt_c, _ = self.time_step(U, st.R)
@@ -317,17 +327,15 @@ class CoupledSolver(eqx.Module):
         # p_bar(w); the next pass uses J = p_bar - Z w. At convergence both sides exchange
         # the same work; with one pass the lagged fluid reaction of the lumped cut cells
         # fed energy into the shell's breathing modes (measured).
-        for k in range(self.iterations):
+        for _ in range(self.iterations):
             sh = self._advance_shell(st.shell, J, Z, dt)
             R1 = self.radii(sh.x)
             w = jnp.where(dt > 0, (R1 - R0) / safe_dt, 0.0)
-            Un, p_bar, g1 = self._advance_fluid(U, t, R0, R1, w, dt)
+            Un, p_bar, g1, (e_bar, p_wall_power) = self._advance_fluid(U, t, R0, R1, w, dt)
             J_new = jnp.where(Z > 0, p_bar - Z * w, p_bar)
             res = jnp.max(jnp.abs(J_new - J)) / jnp.maximum(jnp.max(jnp.abs(J)), 1.0)
             J = J + self.relaxation * (J_new - J)
-        af = grid.angular_factor
-        wall = jnp.sum(self.geometry(0.5 * (R0 + R1)).wall_area, axis=0)
-        dW = dt * jnp.sum(p_bar * w * wall) * af
+        dW = dt * p_wall_power
         code, cell = self._check(Un, g1, sh)
         fail = active & (code != RC.OK)
         ok = active & ~fail
@@ -347,7 +355,7 @@ class CoupledSolver(eqx.Module):
             R=keep(R1, R0),
             w=keep(w, st.w),
             W_fs=keep(st.W_fs - dW, st.W_fs),
-            W_bd=st.W_bd,
+            W_bd=keep(st.W_bd + dt * e_bar, st.W_bd),
             J_res=keep(res, st.J_res),
         )
 
@@ -396,6 +404,7 @@ class CoupledSolver(eqx.Module):
             "shell_external_work": sh.Wext,
             "shell_radiation_work": sh.Wd,
             "fluid_work_on_shell": st.W_fs,
+            "boundary_work": st.W_bd,
             "air_volume": sh.V,
             "air_pressure": shell.gas_pressure_at(sh.V),
             "air_energy": shell.gas_energy(sh.V),

@@ -122,7 +122,8 @@ def ghost_fill(model, q, geo, w):
 
 
 def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w):
-    """dQ/dt (extensive, per radian) of the fluid outside the body, shape of `U`.
+    """``(dQ/dt, e_in)``: the rate of the extensive amounts (per radian) of the fluid outside
+    the body, shape of `U`, and the energy inflow through the domain's faces (W per radian).
 
     `solver` is a 2D axisymmetric :class:`~jaximplode.fluid.solver.FluidSolver`; `w` the
     wall velocity of each column (m/s, along +r).
@@ -131,6 +132,7 @@ def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w):
     q = model.cons_to_prim(U)
     q = ghost_fill(model, q, geo, w)
     dQ = jnp.zeros_like(U)
+    e_in = jnp.zeros((), U.dtype)
     aps = (geo.ap_r, geo.ap_z)
     for a in range(2):
         ax = a + 1
@@ -146,6 +148,10 @@ def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w):
         qL, qR = solver._positivity_fallback(qL, qR, qp, ax, n)
         F, _ = solver.riemann(model, qL, qR, a)
         AF = (grid.face_areas(a) * aps[a])[None] * F
+        e_in = e_in + jnp.sum(
+            lax.index_in_dim(AF[model.i_E], 0, axis=a, keepdims=False)
+            - lax.index_in_dim(AF[model.i_E], n, axis=a, keepdims=False)
+        )
         dQ = dQ - (lax.slice_in_dim(AF, 1, n + 1, axis=ax) - lax.slice_in_dim(AF, 0, n, axis=ax))
     iu, iv, iE = model.i_mom, model.i_mom + 1, model.i_E
     p = q[iE]
@@ -162,7 +168,7 @@ def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w):
     p_hi = wall_pressure(model, q, 0.0, -q[iv])
     p_lo = wall_pressure(model, q, 0.0, q[iv])
     dQ = dQ.at[iv].add(-p_hi * geo.blk_hi * az + p_lo * geo.blk_lo * az)
-    return dQ
+    return dQ, e_in
 
 
 def extensive(grid, geo, U):
