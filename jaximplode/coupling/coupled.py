@@ -411,6 +411,9 @@ class CoupledSolver(eqx.Module):
             "excluded_volume": self.excluded_volume(st.R),
             "contact_force": jnp.sum(jnp.sqrt(jnp.sum(f_c**2, axis=-1))),
             "r_min": jnp.min(r_mid),
+            "v_mid": jnp.mean(
+                jnp.sum(sh.v[:, shell.n_z // 2] * self.added_mass.e_r[:, shell.n_z // 2], -1)
+            ),
             "r_max": jnp.max(r_mid),
             "max_speed": jnp.sqrt(jnp.max(speed2)),
             "wall_pressure_mid": p_col[jnp.argmax(jnp.abs(self.W_row[shell.n_z // 2]))],
