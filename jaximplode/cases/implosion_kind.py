@@ -622,6 +622,10 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         "excluded_volume": H["excluded_volume"],
         "contact_force": H["contact_force"],
         "wall_pressure_mid": H["wall_pressure_mid"],
+        "shell_external_work": H["shell_external_work"],
+        "shell_radiation_work": H["shell_radiation_work"],
+        "interface_residual": H["interface_residual"],
+        "v_mid": H["v_mid"],
         "r_min": H["r_min"],
         "r_max": H["r_max"],
     }

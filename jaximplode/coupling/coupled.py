@@ -95,34 +95,70 @@ def column_maps(z_nodes, z0, length, n_z):
     return W_col, W_row, j0, j1
 
 
-def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, c0):
+def _impedance_kick(am: AddedMass, vh, f, h, G, K):
+    """``(M + M_a + h/2 C) v = (M + M_a) vh + h/2 f`` with ``C = G K G^T``: ``G`` holds the
+    row-area gradients ``g_k = dA_k/dx`` (one row each) and ``K`` ``(nz, nz)`` the impedance
+    between row area rates. Woodbury on the row-wise added-mass solve: ``G^T (M + M_a)^-1 G``
+    is diagonal because each ``g_k`` lives on its own row."""
+    y = am.kick(vh, f, h, jnp.zeros(K.shape[:1], vh.dtype))
+    u = am(G)
+    alpha = jnp.sum(G * y, axis=(0, 2))
+    beta = jnp.sum(G * u, axis=(0, 2))
+    n = K.shape[0]
+    hK = 0.5 * h * K
+    coef = jnp.linalg.solve(jnp.eye(n, dtype=K.dtype) + hK * beta[None, :], hK @ alpha)
+    return (y - coef[None, :, None] * u) * am.free
+
+
+def _rates(G, v):
+    return jnp.sum(G * v, axis=(0, 2))
+
+
+def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cut):
     """One central-difference step of the shell (as :func:`jaximplode.shell.dynamics.step`)
-    with the water's added mass and the breathing-mode radiation impedance ``c0`` ``(nz,)``
-    (N s/m per node) taken implicitly in the second half-kick."""
-    vh = (s.v + 0.5 * h * am(s.f + am.breathing_damping(s.v, c0))) * model.free
+    under a :class:`StationLoad`, with the water's added mass for the lobe modes and the
+    fluid's acoustic impedance implicit, in exactly the form the fluid's wall flux has:
+    column ``j`` presses with ``J_j + Z_j w_j``, ``w_j = (dA_j/dt) / (2 pi R_j)`` the rate of
+    its equivalent radius, ``A_j = sum_k W[j, k] A_k``. So the impedance force on the shell is
+    ``-G K G^T v`` with ``K = W^T diag(Z_j dz_j / (2 pi R_j)) W`` (work-conjugate to the
+    fluid's; a row-lumped impedance on the nodes' mean radial velocity instead dissipated
+    more than the fluid received and, once the section was lobed, fed the shell energy the
+    fluid never gave, measured).
+
+    A column whose wall pressure would fall below the cutoff `p_cut` (Pa) is redone at the
+    cutoff and without impedance: the water cannot hold tension."""
+    W, dz = load.W, load.dz
+
+    def kmat(x, Z):
+        A = W @ station_areas(model, x)
+        two_pi_R = 2.0 * jnp.sqrt(jnp.pi * jnp.maximum(A, jnp.finfo(x.dtype).tiny))
+        d = jnp.where(A > 0, Z * dz / two_pi_R, 0.0)
+        return (W.T * d[None, :]) @ W, two_pi_R
+
+    grad_areas = jax.grad(lambda y: jnp.sum(station_areas(model, y)))
+    G0 = grad_areas(s.x)
+    K0, _ = kmat(s.x, load.Z)
+    fd0 = -(K0 @ _rates(G0, s.v))[None, :, None] * G0
+    vh = (s.v + 0.5 * h * am(s.f + fd0)) * model.free
     x = s.x + h * vh
     t = s.t + h
     f, fe, hist, eps, U, Wp, Ec, V, p = _forces(model, x, s.hist, s.eps, t, load, h)
-    v = am.kick(vh, f, h, c0)
+    G1 = grad_areas(x)
+    K1, two_pi_R = kmat(x, load.Z)
+    v = _impedance_kick(am, vh, f, h, G1, K1)
+    w_col = (W @ _rates(G1, v)) / two_pi_R
+    dry = (load.J + load.Z * w_col < p_cut) & (load.Z > 0)
+    J2 = jnp.where(dry, p_cut, load.J)
+    df = load.force_of(model, x, W.T @ (dz * (J2 - load.J)))
+    f, fe = f + df, fe + df
+    K1, _ = kmat(x, jnp.where(dry, 0.0, load.Z))
+    v = _impedance_kick(am, vh, f, h, G1, K1)
     Wext = s.Wext + 0.5 * jnp.sum((s.f_ext + fe) * (x - s.x))
-    Wd = s.Wd - h * jnp.sum(am.breathing_damping(0.5 * (s.v + v), c0) * 0.5 * (s.v + v))
+    rm = _rates(G1, 0.5 * (s.v + v))
+    Wd = s.Wd + h * rm @ (K1 @ rm)
     return eqx.tree_at(
-        lambda q: (
-            q.x,
-            q.v,
-            q.hist,
-            q.eps,
-            q.f,
-            q.f_ext,
-            q.t,
-            q.p,
-            q.V,
-            q.U,
-            q.Wp,
-            q.Ec,
-            q.Wext,
-            q.Wd,
-        ),
+        lambda q: (q.x, q.v, q.hist, q.eps, q.f, q.f_ext, q.t, q.p, q.V, q.U, q.Wp, q.Ec,
+                   q.Wext, q.Wd),
         s,
         (x, v, hist, eps, f, fe, t, p, V, U, Wp, Ec, Wext, Wd),
     )
@@ -140,9 +176,17 @@ class StationLoad(eqx.Module):
     P: jax.Array
     p_cap: jax.Array
     p_mean: jax.Array
+    W: jax.Array
+    dz: jax.Array
+    J: jax.Array
+    Z: jax.Array
 
     def pressure(self, t, V, x):
         return self.p_mean
+
+    def force_of(self, model, x, P):
+        """Nodal forces (N) of generalized row pressures `P` alone (no caps)."""
+        return -jax.grad(lambda y: jnp.sum(P * station_areas(model, y)))(x)
 
     def force(self, model, x):
         def work(y):
@@ -255,25 +299,27 @@ class CoupledSolver(eqx.Module):
         """`n_sub` shell sub-steps under column pressures `J_col` (Pa) with the breathing
         impedance `Z_col` (Pa s/m) implicit."""
         shell = self.shell
-        area = shell.radius * shell.dtheta * shell.dz
-        c0 = (self.W_row @ Z_col) * area
-        load = self.station_load(J_col)
+        load = self.station_load(J_col, Z_col)
         h = dt / self.n_sub
+        m = self.fluid.model
+        p_cut = jnp.max(jnp.stack([jnp.asarray(e.p_cut) for e in m.materials]))
 
         def sub(s, _):
-            return shell_substep(shell, s, load, h, self.added_mass, c0), None
+            return shell_substep(shell, s, load, h, self.added_mass, p_cut), None
 
         sh, _ = jax.lax.scan(sub, shell_state, None, length=self.n_sub)
         return sh
 
-    def station_load(self, p_col):
+    def station_load(self, p_col, Z_col=None):
         dz = self.fluid.grid.widths(1)
         P = self.W_col.T @ (dz * p_col)
         rows = jnp.sum(self.W_col, axis=1) > 0
         first = jnp.argmax(rows)
         last = rows.shape[0] - 1 - jnp.argmax(rows[::-1])
         p_cap = jnp.stack([p_col[first], p_col[last]])
-        return StationLoad(P, p_cap, jnp.sum(jnp.where(rows, p_col, 0.0)) / jnp.sum(rows))
+        p_mean = jnp.sum(jnp.where(rows, p_col, 0.0)) / jnp.sum(rows)
+        Z_col = jnp.zeros_like(p_col) if Z_col is None else Z_col
+        return StationLoad(P, p_cap, p_mean, self.W_col, dz, p_col, Z_col)
 
     def _advance_fluid(self, U, t, R0, R1, w, dt):
         """SSP-RK3 on the extensive amounts with the geometry at the stage times. Returns the
