@@ -186,7 +186,88 @@ def _plot_fields(out: RunOutput, outdir: pathlib.Path) -> pathlib.Path | None:
     return None  # no snapshots, or 3D: no plot
 
 
-PLOTS = {"sensors": _plot_sensors, "energy": _plot_energy, "fields": _plot_fields}
+def implosion_markers(t, p, t_collapse):
+    """Host-side landmarks of a sensor history after the collapse onset `t_collapse` (s):
+    ``(i_trough, i_peak)``, the indices of the lowest pressure after the onset and of the
+    first water-hammer peak, the highest pressure after that trough (None if absent)."""
+    if t_collapse is None or not np.isfinite(p).any():
+        return None, None
+    after = np.nonzero(t >= t_collapse)[0]
+    if after.size < 3:
+        return None, None
+    i_tr = int(after[np.nanargmin(p[after])])
+    rest = np.arange(i_tr, t.size)
+    i_pk = int(rest[np.nanargmax(p[rest])]) if rest.size > 1 else None
+    return i_tr, i_pk
+
+
+def _plot_implosion(out: RunOutput, outdir: pathlib.Path) -> pathlib.Path | None:
+    """Pressure at the sensors with the collapse onset, the cavitation trough and the first
+    water-hammer peak marked; the shell's energies; the last pressure snapshot with the
+    body's outline (water fraction 1/2)."""
+    if not out.sensors:
+        return None
+    fig = Figure(figsize=(13, 4.8), layout="constrained")
+    ax1, ax2, ax3 = fig.subplots(1, 3)
+    t = np.asarray(out.time, dtype=np.float64)
+    tc = out.summary.get("collapse_time")
+    for name, (_, pressure) in out.sensors.items():
+        p = np.asarray(pressure, dtype=np.float64)
+        (line,) = ax1.plot(t * 1e3, p / 1e6, lw=1.0, label=name)
+        i_tr, i_pk = implosion_markers(t, p, tc)
+        if i_tr is not None:
+            ax1.plot(
+                t[i_tr] * 1e3,
+                p[i_tr] / 1e6,
+                "v",
+                color=line.get_color(),
+                ms=8,
+                label=f"trough {p[i_tr] / 1e6:.3g} MPa",
+            )
+        if i_pk is not None:
+            ax1.plot(
+                t[i_pk] * 1e3,
+                p[i_pk] / 1e6,
+                "^",
+                color=line.get_color(),
+                ms=8,
+                label=f"first peak {p[i_pk] / 1e6:.3g} MPa at {t[i_pk] * 1e3:.3g} ms",
+            )
+    if tc is not None:
+        ax1.axvline(tc * 1e3, color="k", ls="--", lw=0.8, label=f"collapse onset {tc * 1e3:.3g} ms")
+    ax1.set_xlabel("time (ms)")
+    ax1.set_ylabel("pressure (MPa)")
+    ax1.set_title("Sensor pressure")
+    ax1.grid(alpha=0.3)
+    ax1.legend(fontsize=7)
+    for name in ("fluid_kinetic", "shell_strain", "shell_plastic", "shell_kinetic", "contact"):
+        if name in out.energy:
+            ax2.plot(t * 1e3, np.asarray(out.energy[name], dtype=np.float64), lw=1.0, label=name)
+    ax2.set_xlabel("time (ms)")
+    ax2.set_ylabel("energy (J)")
+    ax2.set_title("Energies")
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=7)
+    f = out.fields
+    if f and "pressure" in f:
+        r, z = (np.asarray(f["coords"][a], dtype=np.float64) for a in ("r", "z"))
+        pr = np.asarray(f["pressure"][-1], dtype=np.float64)
+        im = ax3.pcolormesh(z, r, pr / 1e6, shading="auto", cmap="viridis")
+        fig.colorbar(im, ax=ax3, label="pressure (MPa)")
+        phi = np.asarray(f["volume_fraction"]["water"][-1], dtype=np.float64)
+        ax3.contour(z, r, phi, levels=[0.5], colors="w", linewidths=1.2)
+        ax3.set_xlabel("z (m)")
+        ax3.set_ylabel("r (m)")
+        ax3.set_title(f"t = {float(f['time'][-1]) * 1e3:.3g} ms, shell outline in white")
+    return _save(fig, outdir / "implosion.png")
+
+
+PLOTS = {
+    "sensors": _plot_sensors,
+    "energy": _plot_energy,
+    "fields": _plot_fields,
+    "implosion": _plot_implosion,
+}
 
 
 def make_plots(out: RunOutput, outdir) -> list[pathlib.Path]:

@@ -91,7 +91,7 @@ IMPLOSION_DEFAULTS: dict = {
     "sensors": {},
 }
 IMPLOSION_DEFAULTS["solver"] = dict(IMPLOSION_DEFAULTS["solver"], contact=False)
-IMPLOSION_DEFAULTS["shell_contact"] = {"enabled": True}
+IMPLOSION_DEFAULTS["shell_contact"] = {"enabled": True, "stiffness": 1.0}
 
 
 # -- geometry ------------------------------------------------------------------------------
@@ -247,7 +247,8 @@ def validate(case):
         if not (isinstance(pos, (list, tuple)) and len(pos) == 2):
             raise InputError(f, pos, "a position [r, z] (m)")
         r, z = float(pos[0]), float(pos[1])
-        if not (rn[0] <= r <= rn[-1] and zn[0] <= z <= zn[-1]):
+        tol = 1e-6 * float(rn[-1])
+        if not (-tol <= r <= rn[-1] + tol and zn[0] - tol <= z <= zn[-1] + tol):
             raise InputError(
                 f,
                 pos,
@@ -386,7 +387,14 @@ def build_coupled(
     c = copy.deepcopy(case)
     c["solver"]["dtype"] = dtype
     contact = bool(case["shell_contact"]["enabled"])
-    shell = SC.build_model(c, contact=contact, thickness=thickness, E=E, ovality=ovality)
+    shell = SC.build_model(
+        c,
+        contact=contact,
+        thickness=thickness,
+        E=E,
+        ovality=ovality,
+        contact_stiffness=float(case["shell_contact"]["stiffness"]),
+    )
     shift = jnp.asarray([0.0, 0.0, za], dt_)
     shell = dataclasses.replace(shell, X=shell.X + shift)
     x0 = jnp.asarray(shell_x0, dt_) + shift

@@ -242,7 +242,9 @@ def _check_self_intersection(case, R, t, L, ov, ecc, modes):
             )
 
 
-def build_model(case: dict, *, contact=None, thickness=None, E=None, ovality=None):
+def build_model(
+    case: dict, *, contact=None, thickness=None, E=None, ovality=None, contact_stiffness=1.0
+):
     """The :class:`~jaximplode.shell.ShellModel` of a validated case.
 
     `thickness` (m), `E` (Pa) and `ovality` (-) may be given as (traced) arrays instead of
@@ -295,6 +297,7 @@ def build_model(case: dict, *, contact=None, thickness=None, E=None, ovality=Non
         gas_gamma=case["load"]["gas_gamma"],
         cap_mass=case["ends"].get("cap_mass", 0.0),
         n_zeta=case["mesh"].get("n_zeta", 5),
+        contact_stiffness=contact_stiffness,
         dtype=dtype,
     )
     return dataclasses.replace(

@@ -100,7 +100,7 @@ def _impedance_kick(am: AddedMass, vh, f, h, G, K):
     row-area gradients ``g_k = dA_k/dx`` (one row each) and ``K`` ``(nz, nz)`` the impedance
     between row area rates. Woodbury on the row-wise added-mass solve: ``G^T (M + M_a)^-1 G``
     is diagonal because each ``g_k`` lives on its own row."""
-    y = am.kick(vh, f, h, jnp.zeros(K.shape[:1], vh.dtype))
+    y = am.kick(vh, f, h, jnp.zeros(K.shape[:1], vh.dtype))  # (M + M_a)^-1 (...) alone
     u = am(G)
     alpha = jnp.sum(G * y, axis=(0, 2))
     beta = jnp.sum(G * u, axis=(0, 2))
@@ -157,8 +157,22 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
     rm = _rates(G1, 0.5 * (s.v + v))
     Wd = s.Wd + h * rm @ (K1 @ rm)
     return eqx.tree_at(
-        lambda q: (q.x, q.v, q.hist, q.eps, q.f, q.f_ext, q.t, q.p, q.V, q.U, q.Wp, q.Ec,
-                   q.Wext, q.Wd),
+        lambda q: (
+            q.x,
+            q.v,
+            q.hist,
+            q.eps,
+            q.f,
+            q.f_ext,
+            q.t,
+            q.p,
+            q.V,
+            q.U,
+            q.Wp,
+            q.Ec,
+            q.Wext,
+            q.Wd,
+        ),
         s,
         (x, v, hist, eps, f, fe, t, p, V, U, Wp, Ec, Wext, Wd),
     )
@@ -358,7 +372,6 @@ class CoupledSolver(eqx.Module):
         return Un, p_bar, g1, (af * e_bar, af * jnp.sum(power))
 
     def step(self, st: CoupledState, t1) -> CoupledState:
-        grid = self.fluid.grid
         fs = st.fluid
         U = fs.U
         dt_c, _ = self.time_step(U, st.R)

@@ -67,7 +67,12 @@ def _analytical(omega0, m_s, R, Rc, L, rho=1000.0, c=1490.0):
         kap2 = om**2 / c**2 - k**2
         if kap2 > 0:
             q = np.sqrt(kap2)
-            Z, Zp, W, Wp = special.j0, lambda x: -special.j1(x), special.y0, lambda x: -special.y1(x)
+            Z, Zp, W, Wp = (
+                special.j0,
+                lambda x: -special.j1(x),
+                special.y0,
+                lambda x: -special.y1(x),
+            )
         else:
             q = np.sqrt(-kap2)
             Z, Zp, W, Wp = special.i0, special.i1, special.k0, lambda x: -special.k1(x)

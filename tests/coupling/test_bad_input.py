@@ -1,0 +1,41 @@
+"""Bad implosion cases are refused before any compile, naming the field."""
+
+import pytest
+
+from jaximplode.cases import implosion_kind as IK
+from jaximplode.errors import InputError
+
+from .helpers import implosion_case
+
+
+@pytest.mark.parametrize(
+    "sets, field",
+    [
+        (("setup.confinement_inner_diameter=0.04",), "setup.confinement_inner_diameter"),
+        (("setup.mid_height=0.1",), "setup.mid_height"),
+        (("setup.mid_height=1.2",), "setup.mid_height"),
+        (("sensors.inside=[0.005, 0.305]",), "sensors.inside"),
+        (("sensors.outside=[0.2, 0.305]",), "sensors.outside"),
+        (("grid.cell_size=0.006",), "grid.cell_size"),
+        (("setup.kind=free-field", "setup.domain_radius=0.02"), "setup.domain_radius"),
+        (("setup.kind=box",), "setup.kind"),
+        (("tube.thickness=-0.001",), "tube.thickness"),
+        (("loading.trigger_time=0",), "loading.trigger_time"),
+        (("numerics.cfl=1.5",), "numerics.cfl"),
+    ],
+)
+def test_bad_implosion_case_names_the_field(sets, field):
+    case = implosion_case("experiment", *sets)
+    with pytest.raises(InputError) as e:
+        IK.validate(case)
+    assert e.value.field == field, str(e.value)
+
+
+def test_all_builtin_implosion_cases_validate():
+    from jaximplode.cases.registry import CASES
+
+    names = [n for n, c in CASES.items() if c.kind == "implosion"]
+    assert {"free-field", "experiment", "Al_150_2", "Ti_250_5"} <= set(names)
+    assert len([n for n in names if n[:3] in ("Al_", "Ti_")]) == 8
+    for n in names:
+        IK.validate(implosion_case(n))

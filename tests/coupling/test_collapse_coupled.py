@@ -1,0 +1,93 @@
+"""A coupled collapse of the CASES.md specimen in its confinement, at coarse resolution
+(4.5 mm cells, 16 x 9 shell nodes), from the predictor's pre-collapse state to the first wall
+contact.
+
+Checks: the tube collapses (in mode 2, the specimen's); the energy balance closes, i.e. the
+work of the loading through the open end equals the change of the fluid's total energy plus
+the shell's strain, plastic, kinetic and contact energy, the water's lobe-mode kinetic energy
+and the air's internal energy, to 3 % of the work exchanged; the volume the fluid gives up
+follows the shell's volume (the coupling's leakage) to 2 %; walls do not pass through each
+other.
+"""
+
+import numpy as np
+import pytest
+
+from jaximplode.cases import implosion_kind as IK
+
+from .helpers import implosion_case
+
+SETS = (
+    "grid.cell_size=0.0045",
+    "mesh.n_theta=16",
+    "mesh.n_z=9",
+    "setup.confinement_length=0.7",
+    "loading.trigger_overpressure=0.05",
+    "run.t_end=0.0032",
+    "run.snapshots=2",
+)
+
+
+@pytest.fixture(scope="module")
+def collapse():
+    case = implosion_case("experiment", *SETS)
+    return case, IK.run(case, dtype="float64")
+
+
+def test_specimen_collapses_in_mode_2(collapse):
+    case, out = collapse
+    s = out.summary
+    print(
+        f"\ncoupled collapse: p_c = {s['collapse_pressure'] / 1e6:.4f} MPa (predictor), onset "
+        f"{s['collapse_time'] * 1e3:.3f} ms, lobes {s['lobes']}, sensor-2 min "
+        f"{s['min_pressure_sensor2'] / 1e6:.3f} MPa, peak fluid speed {s['peak_fluid_speed']:.1f} m/s"
+    )
+    assert out.status == "done"
+    assert s["lobes"] == 2 and s["lobes_predictor"] == 2
+    assert "collapse_time" in s
+
+
+def test_energy_balance_closes_through_the_collapse(collapse):
+    case, out = collapse
+    E, T = out.energy, out.totals
+    shell = sum(
+        E[k]
+        for k in (
+            "shell_strain",
+            "shell_plastic",
+            "shell_kinetic",
+            "contact",
+            "fluid_kinetic_lobes",
+        )
+    )
+    res = (
+        (T["energy"] - T["energy"][0])
+        + (shell - shell[0])
+        + (E["air_internal"] - E["air_internal"][0])
+        - E["external_work"]
+    )
+    scale = float(np.max(np.abs(E["external_work"])))
+    rel = float(np.max(np.abs(res))) / scale
+    print(
+        f"\nenergy balance: loading work {scale:.2f} J, plastic {E['shell_plastic'][-1]:.2f} J, "
+        f"fluid kinetic {E['fluid_kinetic'][-1]:.2f} J, max residual {rel:.2e} of the work"
+    )
+    assert float(E["shell_plastic"][-1]) > 0.05 * scale  # a real, plastic collapse
+    assert rel < 0.03
+
+
+def test_coupling_leakage_and_contact(collapse):
+    case, out = collapse
+    T = out.totals
+    dv_f = T["excluded_volume"] - T["excluded_volume"][0]
+    dv_s = T["air_volume"] - T["air_volume"][0]
+    leak = float(np.max(np.abs(dv_f - dv_s)) / np.max(np.abs(dv_s)))
+    t = float(case["tube"]["thickness"])
+    gap = float(np.min(T["r_min"]))
+    print(
+        f"\nleakage (fluid vs shell volume change) {leak:.2e}; volume change "
+        f"{dv_s[-1] / T['air_volume'][0]:.3f}; min mid-section radius {gap * 1e3:.3f} mm "
+        f"(t/2 = {t / 2 * 1e3:.3f} mm)"
+    )
+    assert leak < 0.02
+    assert gap > 0.4 * t  # the walls' mid-surfaces stay about a thickness apart
