@@ -2,17 +2,16 @@
 fluid-loaded frequency.
 
 The tube (pinned ends) breathes in its first axial mode ``w = W sin(pi z / L)`` in open
-water. For that mode the water's pressure is ``P(r) sin(k z)``, ``k = pi / L``, with
-``P = A Z0(kappa r) + B W0(kappa r)`` a radial Helmholtz solution (``kappa^2 = omega^2/c^2 -
-k^2``; modified Bessel functions when negative), a field decaying away from the tube (``K0``; the soft E = 1 GPa tube breathes below
-``c k``, so the mode does not radiate and its frequency is real) and ``P'(R) = rho omega^2
-W`` at the shell. The shell is ``m_s (omega_0^2 - omega^2) W = -P(R)``
-with ``m_s = rho_s t`` and ``omega_0`` its in-vacuo frequency (measured from the same shell
-without water). The root is the analytical fluid-loaded frequency (compressible, so no
-incompressible-added-mass approximation). The coupled run's frequency is measured from the
-zero crossings of the mid-length radial velocity. The analytical model is the periodic
-extension of the mode (neighbouring half-waves in antiphase), so differences come from the
-water beyond the caps.
+water. For that mode the water's pressure is ``P(r) sin(k z)``, ``k = pi / L``, a radial
+Helmholtz solution with ``kappa^2 = omega^2/c^2 - k^2``. The soft (E = 1 GPa) tube breathes
+below ``c k``, so the field decays away from the tube (``P = K0(q r)``, ``q^2 = -kappa^2``),
+the mode does not radiate and its frequency is real. With ``P'(R) = rho omega^2 W`` at the
+wall and the shell's ``m_s (omega_0^2 - omega^2) W = -P(R)`` (``m_s = rho_s t``, ``omega_0``
+the in-vacuo frequency measured from the same shell without water), the root is the
+analytical fluid-loaded frequency, compressibility included. The coupled run's frequency is
+measured from the zero crossings of the mid-length radial velocity. The analytical model is
+the periodic extension of the mode (neighbouring half-waves in antiphase), so differences
+come from the water beyond the caps.
 """
 
 import jax
