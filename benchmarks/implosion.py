@@ -1,0 +1,166 @@
+"""Wall time and memory of the coupled ``experiment`` case (JSON under benchmarks/results/).
+
+For each fluid cell size: the per-step cost of the coupled step and of its parts, timed in
+isolation on the initial state (median of repeats of jitted 20-step scans, compile time
+separately): the fluid's SSP-RK3 step with the embedded body, the shell's sub-steps, and the
+whole coupled step (the difference is the coupling: geometry, interface loads, mixing); the
+ratio to the plain fluid solver's step on the same grid without a body, measured in the same
+run. With ``--full`` (default for the default resolution) it also runs the whole case
+(predictor + coupled run) as ``jaximplode run`` does and records its wall time, steps and
+peak resident memory.
+
+    python benchmarks/implosion.py [--case experiment] [--cells 0 0.002] [--full-cells 0]
+                                   [--t-end S] [--dtype float32]
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import pathlib
+import resource
+import statistics
+import time
+
+import jax
+import jax.numpy as jnp
+
+
+def _rss_mb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _time(fn, *args, repeats=5):
+    t0 = time.perf_counter()
+    jax.block_until_ready(fn(*args))
+    first = time.perf_counter() - t0
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        ts.append(time.perf_counter() - t0)
+    med = statistics.median(ts)
+    return med, first - med
+
+
+def parts(case, dtype, n=20):
+    """Median seconds per step of the fluid, shell and coupled steps (and compile times)."""
+    import equinox as eqx
+
+    from jaximplode.cases import implosion_kind as IK
+
+    pred = IK.predict(case)
+    sp = pred.state_at_peak
+    cs, st, sens = IK.build_coupled(case, dtype, sp.x, sp.hist, pred.collapse_pressure_absolute)
+    U, R = st.fluid.U, st.R
+    dt = cs.time_step(U, R)[0]
+    J, Z = cs.shell_load(U, R, st.w)
+    t = jnp.asarray(0.0, U.dtype)
+
+    @eqx.filter_jit
+    def fluid_only(cs, U):
+        def body(U, _):
+            return cs._advance_fluid(U, t, R, R, jnp.zeros_like(R), dt)[0], None
+
+        return jax.lax.scan(body, U, None, length=n)[0]
+
+    @eqx.filter_jit
+    def shell_only(cs, s):
+        def body(s, _):
+            return cs._advance_shell(s, J, Z, dt), None
+
+        return jax.lax.scan(body, s, None, length=n)[0]
+
+    @eqx.filter_jit
+    def coupled(cs, st):
+        def body(s, _):
+            return cs.step(s, jnp.asarray(1.0, U.dtype)), None
+
+        return jax.lax.scan(body, st, None, length=n)[0].fluid.U
+
+    @eqx.filter_jit
+    def plain(fl, fs):
+        def body(s, _):
+            return fl.step(s, jnp.asarray(1.0, U.dtype)), None
+
+        return jax.lax.scan(body, fs, None, length=n)[0].U
+
+    tf, cf = _time(fluid_only, cs, U)
+    ts, cs_ = _time(shell_only, cs, st.shell)
+    tc, cc = _time(coupled, cs, st)
+    tp, cp = _time(plain, cs.fluid, cs.fluid.init(U))
+    g = cs.fluid.grid
+    return {
+        "fluid_cells": int(g.shape[0] * g.shape[1]),
+        "grid": list(g.shape),
+        "shell_nodes": int(cs.shell.n_theta * cs.shell.n_z),
+        "shell_substeps": int(cs.n_sub),
+        "dt_s": float(dt),
+        "s_per_step": {
+            "fluid": tf / n,
+            "shell": ts / n,
+            "coupled": tc / n,
+            "coupling": (tc - tf - ts) / n,
+            "plain_fluid_no_body": tp / n,
+        },
+        "compile_s": {"fluid": cf, "shell": cs_, "coupled": cc, "plain_fluid_no_body": cp},
+        "ratio_coupled_to_plain_fluid": tc / tp,
+        "predictor_wall_s": pred.wall_time,
+    }
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--case", default="experiment")
+    ap.add_argument("--cells", type=float, nargs="*", default=[0.0, 0.002])
+    ap.add_argument("--full-cells", type=float, nargs="*", default=[0.0])
+    ap.add_argument("--t-end", type=float, default=0.0)
+    ap.add_argument("--dtype", default="float32")
+    args = ap.parse_args()
+    if args.dtype == "float64":
+        jax.config.update("jax_enable_x64", True)
+    from jaximplode.cases import implosion_kind as IK
+    from jaximplode.cases.registry import KINDS
+    from jaximplode.config import resolve_case
+
+    base = resolve_case(KINDS["implosion"], args.case)
+    out = {
+        "case": args.case,
+        "device": str(jax.devices()[0]),
+        "dtype": args.dtype,
+        "cpu_cores": __import__("os").cpu_count(),
+        "runs": [],
+    }
+    for h in args.cells:
+        c = copy.deepcopy(base)
+        c["grid"]["cell_size"] = h
+        r = {"cell_size_m": IK.cell_size(c)}
+        r.update(parts(c, args.dtype))
+        steps_est = float(c["run"]["t_end"]) / r["dt_s"]
+        r["estimated_coupled_run_s"] = steps_est * r["s_per_step"]["coupled"]
+        if h in args.full_cells:
+            if args.t_end > 0:
+                c["run"]["t_end"] = args.t_end
+            t0 = time.perf_counter()
+            res = IK.run(c, dtype=args.dtype)
+            r["full_run"] = {
+                "wall_s": time.perf_counter() - t0,
+                "t_end_s": float(c["run"]["t_end"]),
+                "steps": res.summary["steps"],
+                "predictor_s": res.summary["predictor_wall_time_s"],
+                "coupled_s": res.summary["coupled_wall_time_s"],
+                "status": res.status,
+            }
+        r["peak_rss_mb"] = _rss_mb()
+        out["runs"].append(r)
+        print(json.dumps(r), flush=True)
+    d = pathlib.Path(__file__).parent / "results"
+    d.mkdir(exist_ok=True)
+    path = d / f"implosion_{args.case}_{args.dtype}.json"
+    path.write_text(json.dumps(out, indent=1))
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
