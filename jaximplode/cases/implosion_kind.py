@@ -116,7 +116,13 @@ def _segments(lengths, h):
 
 def fluid_nodes(case):
     """Host-side node coordinates ``(r_nodes, z_nodes, z_a, z_b)`` (m) of the fluid grid;
-    the caps are at ``z_a``, ``z_b``."""
+    the caps are at ``z_a``, ``z_b``. Concrete even when called under a trace (a design
+    gradient through :func:`build_coupled`)."""
+    with jax.ensure_compile_time_eval():
+        return _fluid_nodes(case)
+
+
+def _fluid_nodes(case):
     from ..grid import progressive_nodes
 
     st, g = case["setup"], case["grid"]
