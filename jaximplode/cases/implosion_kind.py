@@ -47,7 +47,7 @@ from .. import results as RC
 from ..errors import InputError, UnphysicalError
 from ..output import RunOutput
 from . import shell_cases as SC
-from .fluid_kind import build_material
+from .fluid_kind import EOS_PARAMS, build_material
 from .registry import CaseKind, register_kind
 
 __all__ = ["IMPLOSION_DEFAULTS", "validate", "run", "predict", "calibrate", "build_coupled"]
@@ -55,17 +55,7 @@ __all__ = ["IMPLOSION_DEFAULTS", "validate", "run", "predict", "calibrate", "bui
 IMPLOSION_DEFAULTS: dict = {
     **copy.deepcopy({k: v for k, v in SC.SHELL_DEFAULTS.items() if k != "kind"}),
     "kind": "implosion",
-    "water": {
-        "eos": "mie-gruneisen",
-        "rho0": 1000.0,
-        "C": 1490.0,
-        "S1": 1.79,
-        "S2": 0.0,
-        "S3": 0.0,
-        "gamma0": 0.11,
-        "a": 0.0,
-        "cutoff": 0.0,
-    },
+    "water": {"eos": "mie-gruneisen", **EOS_PARAMS["mie-gruneisen"], "cutoff": 0.0},
     "setup": {
         "kind": "semi-confined",
         "confinement_inner_diameter": 0.178,
@@ -82,8 +72,6 @@ IMPLOSION_DEFAULTS: dict = {
         "phi_mix": 0.5,
         "shell_substeps": 0,
         "shell_safety": 0.8,
-        "iterations": 1,
-        "relaxation": 1.0,
     },
     "numerics": {"cfl": 0.5, "reconstruction": "muscl", "limiter": "van-leer", "block_steps": 200},
     "run": {"t_end": 0.006, "snapshots": 6, "deflection": 0.1, "max_steps": 2_000_000},
@@ -359,7 +347,7 @@ def build_coupled(
     from ..fluid.reconstruction import MUSCL, FirstOrder, Minmod, MonotonizedCentral, VanLeer
     from ..fluid.solver import FluidSolver
     from ..grid import Grid
-    from ..shell.dynamics import NodalPressure, init_state
+    from ..shell.dynamics import init_state
 
     dt_ = _dtype(dtype)
     rn, zn, za, zb = fluid_nodes(case)
@@ -422,9 +410,7 @@ def build_coupled(
         jnp.asarray(Wr, dt_),
         am,
         jnp.asarray(float(cp["shell_safety"]), dt_),
-        jnp.asarray(float(cp["relaxation"]), dt_),
         n_sub=n_sub,
-        iterations=int(cp["iterations"]),
         phi_mix=float(cp["phi_mix"]),
     )
     rho_w = _water_density_at(water, p_hold)
@@ -438,7 +424,7 @@ def build_coupled(
     )
     U0 = model.prim_to_cons(q)
     s0 = init_state(
-        shell, NodalPressure(jnp.full(shell.X.shape[:2], p_hold)), x0=x0, dt=1e-7, hist0=hist0
+        shell, cs.station_load(jnp.full(grid.shape[1:], p_hold)), x0=x0, dt=1e-7, hist0=hist0
     )
     state = cs.init(U0, s0)
     names = tuple(sensor_table(case))
@@ -638,7 +624,6 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         "wall_pressure_mid": H["wall_pressure_mid"],
         "shell_external_work": H["shell_external_work"],
         "shell_radiation_work": H["shell_radiation_work"],
-        "interface_residual": H["interface_residual"],
         "v_mid": H["v_mid"],
         "r_min": H["r_min"],
         "r_max": H["r_max"],

@@ -28,7 +28,7 @@ __all__ = ["AddedMass"]
 
 
 class AddedMass(eqx.Module):
-    """``accel(f)`` for :func:`jaximplode.shell.dynamics.step` with the fluid's added mass.
+    """Accelerations of nodal forces with the fluid's added mass on the lobe modes.
 
     **Fields:** `e_r` ``(nt, nz, 3)`` the reference radial unit vectors; `mass` ``(nt, nz)``
     (kg); `m_add` ``(nt//2 + 1, nz)`` the added mass of each harmonic at each node row (kg,
@@ -63,12 +63,11 @@ class AddedMass(eqx.Module):
         nt = rhs.shape[0]
         return jnp.fft.irfft(jnp.fft.rfft(rhs, axis=0) / diag, n=nt, axis=0)
 
-    def _radial_solve(self, rhs, extra=None):
-        """``a`` with ``(M + M_a + extra_n) a = rhs`` for a radial field ``(nt, nz)``;
-        `extra` ``(nt//2+1, nz)`` is added to the Fourier diagonal (e.g. ``h/2 C``)."""
+    def _radial_solve(self, rhs):
+        """``a`` with ``(M + M_a) a = rhs`` for a radial field ``(nt, nz)``."""
         m = self.mass
         mbar = jnp.mean(m, axis=0, keepdims=True)
-        diag = mbar + self.m_add + (0.0 if extra is None else extra)
+        diag = mbar + self.m_add
         a = self._solve(rhs, diag)
         for _ in range(self.sweeps):
             a = self._solve(rhs - (m - mbar) * a, diag)
@@ -84,28 +83,13 @@ class AddedMass(eqx.Module):
         ar = self._radial_solve(fr)
         return (ft / self.mass[..., None] + ar[..., None] * self.e_r) * self.free
 
-    def breathing_damping(self, v, c0):
-        """Forces (N) of a radiation damping `c0` ``(nz,)`` (N s/m per node) acting on the
-        section-mean radial velocity (the n = 0 harmonic) of `v`."""
-        vr = jnp.sum(v * self.e_r, axis=-1)
-        return -(c0[None, :] * jnp.mean(vr, axis=0, keepdims=True))[..., None] * self.e_r
-
-    def kick(self, vh, f, h, c0):
-        """The implicit second half-kick ``(M + M_a + h/2 C) v = (M + M_a) vh + h/2 f`` with
-        `C` the breathing damping `c0` (see :meth:`breathing_damping`)."""
-        vr, vt = self.split(vh)
-        fr, ft = self.split(f)
-        nt = vr.shape[0]
-        rhs = self.mass * vr + self.operator(vr) + 0.5 * h * fr
-        # the n = 0 coefficient of rfft is the sum: C acts there as nt * c0 * mean = c0 * sum
-        extra = jnp.zeros_like(self.m_add).at[0].set(0.5 * h * c0)
-        v_r = self._radial_solve(rhs, extra)
-        del nt
-        return (vt + 0.5 * h * ft / self.mass[..., None] + v_r[..., None] * self.e_r) * self.free
+    def kick(self, vh, f, h):
+        """The second half-kick ``v = vh + h/2 (M + M_a)^-1 f`` (m/s)."""
+        return (vh + 0.5 * h * self(f)) * self.free
 
     def operator(self, vr):
-        """``M_a v_r`` (N s/m per node... i.e. kg m/s): the added-mass momentum of a radial
-        velocity field ``(nt, nz)``."""
+        """``M_a v_r`` (kg m/s per node): the added-mass momentum of a radial velocity field
+        ``(nt, nz)``."""
         nt = vr.shape[0]
         return jnp.fft.irfft(jnp.fft.rfft(vr, axis=0) * self.m_add, n=nt, axis=0)
 

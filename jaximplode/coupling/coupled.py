@@ -100,7 +100,7 @@ def _impedance_kick(am: AddedMass, vh, f, h, G, K):
     row-area gradients ``g_k = dA_k/dx`` (one row each) and ``K`` ``(nz, nz)`` the impedance
     between row area rates. Woodbury on the row-wise added-mass solve: ``G^T (M + M_a)^-1 G``
     is diagonal because each ``g_k`` lives on its own row."""
-    y = am.kick(vh, f, h, jnp.zeros(K.shape[:1], vh.dtype))  # (M + M_a)^-1 (...) alone
+    y = am.kick(vh, f, h)
     u = am(G)
     alpha = jnp.sum(G * y, axis=(0, 2))
     beta = jnp.sum(G * u, axis=(0, 2))
@@ -224,7 +224,6 @@ class CoupledState(eqx.Module):
     w: jax.Array
     W_fs: jax.Array
     W_bd: jax.Array
-    J_res: jax.Array
 
 
 class CoupledSolver(eqx.Module):
@@ -244,9 +243,7 @@ class CoupledSolver(eqx.Module):
     W_row: jax.Array
     added_mass: AddedMass
     shell_safety: jax.Array
-    relaxation: jax.Array
     n_sub: int = eqx.field(static=True, default=2)
-    iterations: int = eqx.field(static=True, default=2)
     phi_mix: float = eqx.field(static=True, default=0.5)
 
     # -- geometry ----------------------------------------------------------------------
@@ -273,7 +270,7 @@ class CoupledSolver(eqx.Module):
         fs = self.fluid.init(U, t0)
         shell_state = eqx.tree_at(lambda s: s.t, shell_state, jnp.asarray(t0, U0.dtype))
         z = jnp.zeros((), U0.dtype)
-        return CoupledState(fs, shell_state, R, jnp.zeros_like(R), z, z, z)
+        return CoupledState(fs, shell_state, R, jnp.zeros_like(R), z, z)
 
     def wall_pressures(self, U, R, w):
         """Wall-Riemann pressure of each column's cut cell (Pa), and at the shell's rows."""
@@ -380,20 +377,14 @@ class CoupledSolver(eqx.Module):
         dt = jnp.where(active, dt, 0.0)
         safe_dt = jnp.where(dt > 0, dt, 1.0)
         R0, t = st.R, fs.t
+        # the shell under the fluid's incoming characteristic J, its own impedance implicit;
+        # then the fluid with the swept geometry (sub-iterating this pair changed nothing
+        # measurable once both sides exchange work-conjugate loads, so there is one pass)
         J, Z = self.shell_load(U, st.R, st.w)
-        # Fixed-point iterations on the interface pressure: the shell moves under
-        # J + Z w (Z implicit), the fluid answers with its stage-weighted wall pressure
-        # p_bar(w); the next pass uses J = p_bar - Z w. At convergence both sides exchange
-        # the same work; with one pass the lagged fluid reaction of the lumped cut cells
-        # fed energy into the shell's breathing modes (measured).
-        for _ in range(self.iterations):
-            sh = self._advance_shell(st.shell, J, Z, dt)
-            R1 = self.radii(sh.x)
-            w = jnp.where(dt > 0, (R1 - R0) / safe_dt, 0.0)
-            Un, p_bar, g1, (e_bar, p_wall_power) = self._advance_fluid(U, t, R0, R1, w, dt)
-            J_new = jnp.where(Z > 0, p_bar - Z * w, p_bar)
-            res = jnp.max(jnp.abs(J_new - J)) / jnp.maximum(jnp.max(jnp.abs(J)), 1.0)
-            J = J + self.relaxation * (J_new - J)
+        sh = self._advance_shell(st.shell, J, Z, dt)
+        R1 = self.radii(sh.x)
+        w = jnp.where(dt > 0, (R1 - R0) / safe_dt, 0.0)
+        Un, _, g1, (e_bar, p_wall_power) = self._advance_fluid(U, t, R0, R1, w, dt)
         dW = dt * p_wall_power
         code, cell = self._check(Un, g1, sh)
         fail = active & (code != RC.OK)
@@ -415,7 +406,6 @@ class CoupledSolver(eqx.Module):
             w=keep(w, st.w),
             W_fs=keep(st.W_fs - dW, st.W_fs),
             W_bd=keep(st.W_bd + dt * e_bar, st.W_bd),
-            J_res=keep(res, st.J_res),
         )
 
     def _check(self, Un, geo, sh):
@@ -476,7 +466,6 @@ class CoupledSolver(eqx.Module):
             "r_max": jnp.max(r_mid),
             "max_speed": jnp.sqrt(jnp.max(speed2)),
             "wall_pressure_mid": p_col[jnp.argmax(jnp.abs(self.W_row[shell.n_z // 2]))],
-            "interface_residual": st.J_res,
             "min_pressure": jnp.min(jnp.where(geo.phi > 0, q[m.i_E], jnp.inf)),
         }
 

@@ -32,7 +32,6 @@ __all__ = [
     "PressureRamp",
     "PressureField",
     "VolumeControl",
-    "NodalPressure",
     "ShellState",
     "init_state",
     "step",
@@ -71,16 +70,6 @@ class PressureField(AbstractLoad):
 
     def pressure(self, t, V, x):
         return self.fn(x, t)
-
-
-class NodalPressure(AbstractLoad):
-    """A given nodal pressure field ``p`` ``(n_theta, n_z)`` (Pa), e.g. the fluid's, held
-    over the step (a dynamic leaf, so it can change between steps without recompiling)."""
-
-    p: jax.Array
-
-    def pressure(self, t, V, x):
-        return self.p
 
 
 class VolumeControl(AbstractLoad):
@@ -192,22 +181,17 @@ def init_state(
     )
 
 
-def step(
-    model: ShellModel, s: ShellState, load: AbstractLoad, dt, damping=0.0, accel=None
-) -> ShellState:
-    """One central-difference step of size `dt` (s) with mass damping `damping` (1/s).
-    `accel(f)` maps nodal forces to accelerations (default ``f / mass``); a coupling passes
-    one that includes the fluid's added mass."""
+def step(model: ShellModel, s: ShellState, load: AbstractLoad, dt, damping=0.0) -> ShellState:
+    """One central-difference step of size `dt` (s) with mass damping `damping` (1/s)."""
     with jax.named_scope("shell_step"):
         m = model.mass[..., None]
-        acc = (lambda f: f / m) if accel is None else accel
         free = model.free
         a = jnp.asarray(damping, s.x.dtype)
-        vh = (s.v + 0.5 * dt * (acc(s.f) - a * s.v)) * free
+        vh = (s.v + 0.5 * dt * (s.f / m - a * s.v)) * free
         x = s.x + dt * vh
         t = s.t + dt
         f, fe, hist, eps, U, Wp, Ec, V, p = _forces(model, x, s.hist, s.eps, t, load, dt)
-        v = (vh + 0.5 * dt * acc(f)) / (1.0 + 0.5 * a * dt) * free
+        v = (vh + 0.5 * dt * f / m) / (1.0 + 0.5 * a * dt) * free
         Wext = s.Wext + 0.5 * jnp.sum((s.f_ext + fe) * (x - s.x))
         Wd = s.Wd + a * dt * jnp.sum(m * vh**2)
         up = p > s.p_peak

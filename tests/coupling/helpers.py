@@ -5,7 +5,6 @@ from __future__ import annotations
 import copy
 
 import jax.numpy as jnp
-import numpy as np
 
 from jaximplode.cases.registry import KINDS
 from jaximplode.config import apply_overrides, resolve_case
@@ -37,9 +36,3 @@ def implosion_case(name="experiment", *sets):
     c = copy.deepcopy(resolve_case(KINDS["implosion"], name))
     apply_overrides(c, list(sets))
     return c
-
-
-def totals(solver, geo, U):
-    vol = np.asarray(solver.grid.volumes() * geo.phi) * solver.grid.angular_factor
-    U = np.asarray(U)
-    return U[0] @ vol.ravel() if False else np.sum(U * vol[None], axis=(1, 2))
