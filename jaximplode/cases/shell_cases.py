@@ -6,12 +6,18 @@ that names the field), :func:`build_model` turns it into a
 :class:`jaximplode.shell.ShellModel`, and :func:`collapse` runs
 :func:`jaximplode.shell.predict_collapse` and returns a JSON-ready dict. Units SI.
 
-The ``solver`` section sizes the volume-controlled ramp of the predictor (see
+The ``solver`` section picks the predictor: ``method = "static"`` (default) follows the
+equilibrium path by Newton's method under volume control
+(:func:`jaximplode.shell.predict_collapse_static`), and the collapse pressure is the first loss
+of stability under pressure control (a smooth pressure maximum, or a bifurcation). Past a
+bifurcation of the volume-controlled path it hands over to the dynamic predictor for the
+collapsed state and the lobe count. ``method = "dynamic"`` is the dynamic-relaxation ramp alone
+(:func:`jaximplode.shell.predict_collapse`), whose ramp the other ``solver`` numbers size (see
 :func:`jaximplode.shell.ramp_settings`): fast to ``fast_fraction`` of the reference pressure in
-``fast_periods`` lowest-mode periods, then to ``overshoot`` of it in ``slow_periods`` more. The
-defaults keep the specimen under a minute on two CPU cores; a slower ramp moves the predicted
-limit down towards the quasi-static value (e.g. ``fast_fraction = 0.85``, ``overshoot = 1.2``
-gave 2.20 MPa instead of 2.27 MPa for the specimen).
+``fast_periods`` lowest-mode periods, then to ``overshoot`` of it in ``slow_periods`` more. A
+ramp overshoots the limit when the imperfections are small (the buckling mode grows slowly
+near the bifurcation): the specimen gives 2.27 MPa dynamic with the default ramp, 2.20 MPa with
+``fast_fraction = 0.85, overshoot = 1.2``, and 2.108 MPa static.
 
 Material numbers set to 0 take the value of the named CASES.md material (``Al6061-T6`` or
 ``Ti-6Al-4V``; the tangent modulus then follows the CASES.md rule). The built-in case
@@ -54,6 +60,7 @@ SHELL_DEFAULTS: dict = {
     "load": {"internal_pressure": 101325.0, "gas_gamma": 1.4},
     "solver": {
         "dtype": "float64",
+        "method": "static",
         "fast_periods": 3.0,
         "fast_fraction": 0.7,
         "slow_periods": 10.0,
@@ -205,6 +212,8 @@ def validate(case: dict) -> None:
         raise InputError("load.gas_gamma", case["load"]["gas_gamma"], "> 1")
     if case["solver"]["dtype"] not in ("float32", "float64"):
         raise InputError("solver.dtype", case["solver"]["dtype"], '"float32" or "float64"')
+    if case["solver"].get("method", "static") not in ("static", "dynamic"):
+        raise InputError("solver.method", case["solver"]["method"], '"static" or "dynamic"')
 
 
 def _check_self_intersection(case, R, t, L, ov, ecc, modes):
@@ -313,7 +322,6 @@ def collapse(case: dict) -> dict:
     import jax
 
     from jaximplode.shell.buckling import von_mises_minimum
-    from jaximplode.shell.collapse import predict_collapse
 
     t0 = time.perf_counter()
     validate(case)
@@ -321,22 +329,22 @@ def collapse(case: dict) -> dict:
     ctx = jax.enable_x64(True) if x64 else _nullcontext()
     with ctx:
         model = build_model(case)
-        s = case["solver"]
-        res = predict_collapse(
-            model,
-            ramp=dict(
-                fast_periods=s["fast_periods"],
-                slow_periods=s["slow_periods"],
-                fast_fraction=s["fast_fraction"],
-                overshoot=s["overshoot"],
-                damping_ratio=s["damping_ratio"],
-            ),
-            max_ramps=s["max_ramps"],
-            linear=bool(s["linear_buckling"]),
-        )
+        res = predict(model, case, linear=bool(case["solver"]["linear_buckling"]))
     R, t, L = _geometry(case)
     mat = resolved_material(case)
     p_vm, n_vm = von_mises_minimum(mat["E"], mat["nu"], R, t, L)
+    h = res.history
+    extra = {}
+    if "status" in h:
+        p0 = float(model.gas_pressure)
+        extra = {
+            "path_status": h["status"],
+            "bifurcation": h["bifurcation"],
+            "peak_volume_control_Pa": h["peak_volume_control"] - p0,
+            "increments": res.steps,
+            "newton_iterations": h["iterations"],
+            "dynamic_steps": h["dynamic_steps"],
+        }
     return {
         "collapse_pressure_Pa": res.collapse_pressure,
         "collapse_pressure_absolute_Pa": res.collapse_pressure_absolute,
@@ -348,9 +356,35 @@ def collapse(case: dict) -> dict:
         "von_mises_lobes": n_vm,
         "mesh": [case["mesh"]["n_theta"], case["mesh"]["n_z"]],
         "dtype": case["solver"]["dtype"],
-        "steps": res.steps,
+        "method": case["solver"].get("method", "static"),
+        **({"steps": res.steps} if not extra else extra),
         "wall_time_s": time.perf_counter() - t0,
     }
+
+
+def ramp_options(case) -> dict:
+    """The dynamic-relaxation ramp of the case's ``solver`` section."""
+    s = case["solver"]
+    return dict(
+        fast_periods=s["fast_periods"],
+        slow_periods=s["slow_periods"],
+        fast_fraction=s["fast_fraction"],
+        overshoot=s["overshoot"],
+        damping_ratio=s["damping_ratio"],
+    )
+
+
+def predict(model, case, *, linear=False):
+    """Run the case's collapse predictor (``solver.method``: ``static`` path following, the
+    default, or ``dynamic`` relaxation) on `model`; a :class:`CollapseResult`."""
+    from jaximplode.shell.collapse import predict_collapse
+    from jaximplode.shell.static import predict_collapse_static
+
+    if case["solver"].get("method", "static") == "static":
+        return predict_collapse_static(model, linear=linear, ramp=ramp_options(case))
+    return predict_collapse(
+        model, ramp=ramp_options(case), max_ramps=case["solver"]["max_ramps"], linear=linear
+    )
 
 
 class _nullcontext:

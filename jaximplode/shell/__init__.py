@@ -5,7 +5,9 @@
   caps, exact enclosed volume, gas, self-contact; plane-strain ring as ``n_z = 1``.
 - :mod:`~jaximplode.shell.dynamics`: explicit central differences, loads, energy histories.
 - :mod:`~jaximplode.shell.buckling`: linear buckling / vibration eigenvalues, closed forms.
-- :mod:`~jaximplode.shell.collapse`: quasi-static collapse-pressure predictor.
+- :mod:`~jaximplode.shell.collapse`: dynamic-relaxation collapse-pressure predictor.
+- :mod:`~jaximplode.shell.static`: static (Newton, volume-controlled) collapse predictor with
+  direct-differentiation design sensitivities.
 """
 
 from jaximplode.shell.buckling import (
@@ -109,4 +111,10 @@ from jaximplode.shell.model import (
 )
 from jaximplode.shell.model import (
     make_ring as make_ring,
+)
+from jaximplode.shell.static import (
+    StaticSettings as StaticSettings,
+)
+from jaximplode.shell.static import (
+    predict_collapse_static as predict_collapse_static,
 )

@@ -201,6 +201,7 @@ def predict_collapse(
     linear=True,
     n_values=None,
     extra_time=0.0,
+    start=None,
 ) -> CollapseResult:
     """Quasi-static collapse pressure, lobe count and pre-collapse state of `model`.
 
@@ -216,11 +217,28 @@ def predict_collapse(
       fraction of R (an elastic tube may never shed pressure before contact).
     - `max_ramps`: give up (``collapsed = False``) after this many ramp times.
     - `linear`: also compute the linear eigenvalue estimate over `n_values`.
+    - `start`: ``(x, hist, p)``, continue from this equilibrium (positions, plastic history,
+      absolute pressure) with the slow ramp rate instead of starting from the reference
+      configuration (the static predictor hands over here once its path loses stability).
     """
     t0 = time.perf_counter()
     rs = ramp_settings(model, p_ref=p_ref, **(ramp or {}))
-    load = _load(model, rs)
-    s = init_state(model, load, dt=rs.dt)
+    if start is None:
+        load = _load(model, rs)
+        s = init_state(model, load, dt=rs.dt)
+    else:
+        x0, h0, p_start = start
+        dtype = model.X.dtype
+        f = lambda v: jnp.asarray(v, dtype)
+        load = VolumeControl(
+            k=f(rs.k),
+            V0=model.volume(x0),
+            rate=f(rs.rate2),
+            p0=f(p_start),
+            rate2=f(rs.rate2),
+            t_switch=f(0.0),
+        )
+        s = init_state(model, load, x0=x0, dt=rs.dt, hist0=h0)
     hist = []
     t_end = max_ramps * rs.ramp_time
     collapsed = False

@@ -175,5 +175,6 @@ def test_specimen_predictor():
     out = KINDS["shell"].collapse(case)
     print(out)
     assert out["lobes"] == 2
-    assert abs(out["collapse_pressure_Pa"] / 2.1e6 - 1) < 0.1
+    assert out["method"] == "static"
+    assert abs(out["collapse_pressure_Pa"] / 2.1e6 - 1) < 0.03
     assert out["wall_time_s"] < 60

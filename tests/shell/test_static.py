@@ -1,0 +1,150 @@
+"""Static (Newton, volume-controlled) collapse predictor.
+
+- The coloured Jacobian assembly equals the dense forward-mode Jacobian.
+- Elastic ring: the n = 2 amplitude along the static path follows the classical
+  imperfection amplification ``a / a0 = 1 / (1 - p / p_cr)`` (Timoshenko & Gere 1961, 7.5).
+- Held ends: the end supports carry the cap load, and hold the tube stiffer than free caps.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaximplode.shell import (
+    J2PlaneStress,
+    StaticSettings,
+    aluminium_6061_t6,
+    make_cylinder,
+    make_ring,
+    predict_collapse_static,
+    ring_buckling_pressure,
+)
+from jaximplode.shell import static as S
+from jaximplode.shell.material import PlasticState
+
+MAT = aluminium_6061_t6()
+
+
+@pytest.mark.parametrize(
+    "model",
+    [
+        make_cylinder(
+            0.0186,
+            0.1,
+            0.0009,
+            MAT,
+            16,
+            9,
+            ovality=0.01,
+            eccentricity=0.02,
+            contact=False,
+            gas_pressure=1e5,
+        ),
+        make_cylinder(
+            0.0186,
+            0.1,
+            0.0009,
+            MAT,
+            20,
+            6,
+            ovality=0.01,
+            end_axial="held",
+            end_rotation="clamped",
+            contact=False,
+        ),
+        make_ring(0.0186, 0.0009, MAT, 24, ovality=0.01, contact=False, gas_pressure=1e5),
+    ],
+    ids=["tube-free", "tube-held-clamped", "ring"],
+)
+def test_coloured_jacobian_equals_dense(model):
+    pat = S._pattern_cached(model)
+    x = model.X + 2e-4 * jax.random.normal(jax.random.PRNGKey(0), model.X.shape) * model.free
+    hist = PlasticState.zeros(model.X.shape[:2] + (4, 5), x.dtype)
+    p = jnp.asarray(3e6)
+    A = jax.jit(lambda y: S._bordered(model, pat, y, p, hist)[0])(x)
+    n = pat.n_free
+
+    def res(y):
+        V = model.volume(y)
+        return S._forces_local(model, y, p, model.gas_pressure_at(V), hist)[0].reshape(-1)
+
+    Jd = np.asarray(jax.jit(jax.jacfwd(res))(x).reshape(x.size, x.size))[
+        np.ix_(pat.free_idx, pat.free_idx)
+    ]
+    # the rigid-body penalty is the only difference: compare off the rigid modes
+    M = np.asarray(S._rigid_modes(x, pat.rigid, pat.free_idx, x.dtype))
+    Q, _ = np.linalg.qr(M.T) if M.size else (np.zeros((n, 0)), None)
+    P = np.eye(n) - Q @ Q.T
+    err = np.abs(P @ (np.asarray(A[:n, :n]) - Jd) @ P).max() / np.abs(Jd).max()
+    print(model.n_theta, model.n_z, "rigid modes", pat.rigid, "relative difference", err)
+    assert err < 1e-12
+
+
+def test_elastic_ring_follows_the_imperfection_amplification():
+    R, t, ov = 0.02, 0.001, 1e-4
+    mat = J2PlaneStress(68.9e9, 0.33, 2700.0, 276e6, 1e9, elastic=True)
+    ring = make_ring(R, t, mat, 32, ovality=ov, contact=False)
+    p_cr = ring_buckling_pressure(68.9e9, 0.33, R, t)
+    res = predict_collapse_static(
+        ring, p_ref=p_cr, settings=StaticSettings(max_lambda=0.9, drop=0.0), linear=False
+    )
+    h = res.history
+    a = 0.5 * (h["r_max"] - h["r_min"])  # the n = 2 amplitude (m)
+    p = h["p"][1:]
+    # up to 0.9 p_cr: above, the 1/(1 - p/p_cr) singularity amplifies the discrete ring's
+    # 0.04 % error in p_cr (test_verification) and the amplitude leaves the linear range
+    sel = p < 0.9 * p_cr
+    ratio = (a[1:] / (ov * R) * (1.0 - p / p_cr))[sel]
+    print(
+        f"p/p_cr up to {p.max() / p_cr:.3f}; (a/a0)(1 - p/p_cr) in [{ratio.min():.4f}, "
+        f"{ratio.max():.4f}]; {res.steps} increments, status {h['status']}"
+    )
+    assert p[sel].max() > 0.8 * p_cr and sel.sum() >= 4
+    np.testing.assert_allclose(ratio, 1.0, atol=0.01)
+
+
+T_TUBE, D_TUBE = 0.001, 0.0254
+R_TUBE, L_TUBE = (D_TUBE - T_TUBE) / 2, 2 * D_TUBE
+
+
+def _tube(thickness=T_TUBE, E=68.9e9, ovality=0.005, nt=16, nz=9, **kw):
+    mat = eqx.tree_at(lambda m: m.E, aluminium_6061_t6(), jnp.asarray(E, float))
+    return make_cylinder(
+        R_TUBE, L_TUBE, thickness, mat, nt, nz, ovality=ovality, contact=False, **kw
+    )
+
+
+def test_held_ends_carry_the_cap_load():
+    """Held ends: the static path is in equilibrium on the free DOFs with axial reactions at
+    the end rings, and the tube, without the end load's axial compression, buckles at a
+    higher pressure than with free caps. (Membrane theory puts the reaction at
+    p pi R^2 (1 - 2 nu), the cap load less the wall's Poisson compression; it is printed, not
+    asserted: the 16 x 9 mesh gives 0.415 p pi R^2 against 0.34.)"""
+    free = _tube(ovality=0.0, nt=16, nz=9)
+    held = _tube(ovality=0.0, nt=16, nz=9, end_axial="held")
+    res = predict_collapse_static(
+        held, settings=StaticSettings(max_lambda=0.3, drop=0.0), linear=False
+    )
+    x, h = res.final_state.x, res.final_state.hist
+    p = float(res.history["p"][-1])
+    f_int = held.internal_force(x, h)[0]
+    f_ext = -p * jax.grad(held.volume)(x)
+    total = np.asarray(f_int + f_ext)
+    r_end = np.hypot(np.asarray(x)[:, 0, 0], np.asarray(x)[:, 0, 1]).mean()
+    react0, react1 = total[:, 0, 2].sum(), total[:, -1, 2].sum()
+    cap = p * np.pi * r_end**2
+    print(
+        f"p {p:.4e} Pa: end reactions {react0:.5e} / {react1:.5e} N = "
+        f"{react0 / cap:.4f} / {-react1 / cap:.4f} p pi R^2 (membrane theory 1 - 2 nu = 0.34)"
+    )
+    assert np.abs(total * np.asarray(held.free)).max() < 1e-6 * cap
+    np.testing.assert_allclose(react0, -react1, rtol=1e-6)  # the two ends balance
+    assert react0 > 0
+    from jaximplode.shell import linear_buckling
+
+    p_free = linear_buckling(free)[0]
+    p_held = linear_buckling(held)[0]
+    print(f"linear buckling: free caps {p_free:.5e} Pa, held ends {p_held:.5e} Pa")
+    assert p_held > p_free
