@@ -33,7 +33,8 @@ rate and no damping to choose.
 **Collapse pressure** is the vertex of the parabola through the three increments around the
 largest pressure, a smooth function of the increments' pressures at fixed control values.
 
-**Sensitivities** (design gradients) by direct differentiation along the path (Kleiber,
+**Sensitivities** (design gradients; experimental, see `tangents` below) by direct
+differentiation along the path (Kleiber,
 Antúnez, Hien & Kowalczyk 1997, *Parameter Sensitivity in Nonlinear Mechanics*, ch. 6): at every
 converged increment ``A [du'; dp'] = -[dF/dtheta + dF/dh_n h_n'; dC/dtheta]`` with the same
 bordered matrix ``A``, then the history's tangent by forward mode through the return map. The
@@ -353,8 +354,10 @@ def predict_collapse_static(
     - `tangents`: model tangents (pytrees like `model`, e.g. from
       ``jax.jvp(build, (theta,), (e,))``); the result's ``history["dp_dtheta"]`` then holds
       the derivative of the collapse pressure along each (Pa per unit of the direction),
-      defined where the peak is a smooth limit point of the static path (NaN where the
-      collapse pressure came from the dynamic continuation past a bifurcation).
+      defined where the peak is a smooth limit point of the static path (NaN at a
+      bifurcation). **Not yet verified**: on the 25.4 x 1 mm Al tube (16 x 9) it disagreed
+      with central differences of the predictor (thickness by 2x, E 3 %, ovality 10 %), so
+      design gradients should still use :func:`~jaximplode.shell.peak_pressure`.
     - `ramp`: keyword arguments of :func:`~jaximplode.shell.ramp_settings` for the dynamic
       continuation past a bifurcation (its slow rate is used).
 
