@@ -260,14 +260,7 @@ def _x64(case):
 
 
 def _ramp(case):
-    s = case["solver"]
-    return dict(
-        fast_periods=s["fast_periods"],
-        slow_periods=s["slow_periods"],
-        fast_fraction=s["fast_fraction"],
-        overshoot=s["overshoot"],
-        damping_ratio=s["damping_ratio"],
-    )
+    return SC.ramp_options(case)
 
 
 def predict(case):
