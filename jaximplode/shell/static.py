@@ -33,8 +33,8 @@ rate and no damping to choose.
 **Collapse pressure** is the vertex of the parabola through the three increments around the
 largest pressure, a smooth function of the increments' pressures at fixed control values.
 
-**Sensitivities** (design gradients; experimental, see `tangents` below) by direct
-differentiation along the path (Kleiber,
+**Sensitivities** (design gradients, see `tangents` below) by direct differentiation along
+the path (Kleiber,
 Antúnez, Hien & Kowalczyk 1997, *Parameter Sensitivity in Nonlinear Mechanics*, ch. 6): at every
 converged increment ``A [du'; dp'] = -[dF/dtheta + dF/dh_n h_n'; dC/dtheta]`` with the same
 bordered matrix ``A``, then the history's tangent by forward mode through the return map. The
@@ -129,9 +129,10 @@ def colour_pattern(n_theta: int, n_z: int, reach: int = 2):
     return colour, kt * kz, offsets
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class _Pattern:
-    """Static index arrays of the coloured Jacobian restricted to the free DOFs."""
+    """Static index arrays of the coloured Jacobian restricted to the free DOFs. Compared and
+    hashed by identity (``eq=False``), so one cached instance is a jit-static argument."""
 
     tangents: np.ndarray  # (n_colours * 3, nt, nz, 3) 0/1 seed directions
     src: np.ndarray  # flat indices into the stacked JVPs
@@ -292,29 +293,13 @@ def _tangent_step(model, model_dot, pat, x, p, hist, hist_dot, x_held_dot, lam):
     return x_dot, d[-1], h_dot
 
 
-@dataclasses.dataclass(frozen=True)
-class _PatArrays:
-    """The static pattern as a hashable, jit-static bundle."""
-
-    pat: _Pattern
-
-    def __hash__(self):
-        return id(self.pat)
-
-    def __eq__(self, other):
-        return isinstance(other, _PatArrays) and other.pat is self.pat
-
-    def __getattr__(self, k):
-        return getattr(self.pat, k)
-
-
 _PATTERNS: dict = {}
 
 
 def _pattern_cached(model):
     key = (model.n_theta, model.n_z, np.asarray(model.free).tobytes())
     if key not in _PATTERNS:
-        _PATTERNS[key] = _PatArrays(_pattern(model))
+        _PATTERNS[key] = _pattern(model)
     return _PATTERNS[key]
 
 
@@ -340,6 +325,7 @@ def predict_collapse_static(
     n_values=None,
     tangents=(),
     ramp: dict | None = None,
+    lam_ref=None,
     log=None,
 ) -> CollapseResult:
     """Quasi-static collapse pressure, lobe count and pre-collapse state of `model` by
@@ -354,10 +340,14 @@ def predict_collapse_static(
     - `tangents`: model tangents (pytrees like `model`, e.g. from
       ``jax.jvp(build, (theta,), (e,))``); the result's ``history["dp_dtheta"]`` then holds
       the derivative of the collapse pressure along each (Pa per unit of the direction),
-      defined where the peak is a smooth limit point of the static path (NaN at a
-      bifurcation). **Not yet verified**: on the 25.4 x 1 mm Al tube (16 x 9) it disagreed
-      with central differences of the predictor (thickness by 2x, E 3 %, ovality 10 %), so
-      design gradients should still use :func:`~jaximplode.shell.peak_pressure`.
+      defined where the peak is a smooth maximum bracketed by the static path, NaN otherwise
+      (a bifurcation, or a path that ends at its largest pressure). Matches central
+      differences of the whole predictor to < 1e-6 on the elastic-plastic ring
+      (tests/shell/test_static.py); use `lam_ref` to keep the increments fixed for such a
+      comparison.
+    - `lam_ref`: the withdrawn-volume scale (m^3) that sizes the increments (default: from
+      `p_ref` and the breathing stiffness). Fix it to compare runs on the same increments,
+      e.g. for finite differences.
     - `ramp`: keyword arguments of :func:`~jaximplode.shell.ramp_settings` for the dynamic
       continuation past a bifurcation (its slow rate is used).
 
@@ -377,7 +367,7 @@ def predict_collapse_static(
     p_ref = _reference_pressure(model) if p_ref is None else float(p_ref)
     V0 = float(model.volume0)
     Kb = E * t / (2.0 * R * V0 * (1.0 - nu**2))
-    lam_ref = p_ref / Kb
+    lam_ref = p_ref / Kb if lam_ref is None else float(lam_ref)
     n_nodes = model.n_theta * model.n_z
     f_tol = st.tol * p_ref * float(model.length) * 2.0 * math.pi * R / n_nodes
     v_tol = st.tol * lam_ref
@@ -432,7 +422,7 @@ def predict_collapse_static(
                 h_prev,
                 tan[k]["h"][-1],
                 m_dot.X * held,
-                lam_t,
+                jnp.asarray(lam_t, dtype),  # an array: a Python float would be jit-static
             )
             tan[k]["x"].append(xd)
             tan[k]["h"].append(hd)
@@ -498,6 +488,13 @@ def predict_collapse_static(
             # before any maximum of the volume-controlled path
             locate(lam_try, "stable_p")
             k_crit = len(path["p"]) - 1
+            # the bisection moved the last converged state: solve again from it, so the
+            # history (and the sensitivities) stay one return map per increment
+            sol = solve(lam_try, path["x"][-1], path["p"][-1], path["hist"][-1])
+            if sol is None or not sol["stable"]:
+                dlam = lam_try - path["lam"][-1]
+                lam, secant = path["lam"][-1], False
+                continue
         accept(lam_try, sol, path["hist"][-1])
         lam = lam_try
         secant = True
@@ -550,7 +547,9 @@ def predict_collapse_static(
             grads.append(float(d))
     else:
         p_star = float(ps[kmax])
-        grads = [float(np.asarray(pdots[k])[kmax]) for k in range(len(tangents))]
+        # the static path ends at its largest pressure (a loss of stability located by
+        # bisection, or the volume limit): not a smooth maximum, no derivative
+        grads = [float("nan")] * len(tangents)
     p_volume_control = p_star
     bifurcation = k_crit is not None and ps[k_crit] < p_star - 1e-4 * (p_star - p_gas0)
     if bifurcation:
@@ -606,6 +605,7 @@ def predict_collapse_static(
         iterations=n_iter_total,
         bifurcations=np.asarray(bif, dtype=np.int64),
         dp_dtheta=np.asarray(grads),
+        dp_dtheta_path=np.asarray(pdots) if tangents else np.zeros((0, len(ps))),
         pressure_control_instability=None if k_crit is None else float(ps[k_crit]),
         peak_volume_control=p_volume_control,
         bifurcation=bool(bifurcation),

@@ -148,3 +148,46 @@ def test_held_ends_carry_the_cap_load():
     p_held = linear_buckling(held)[0]
     print(f"linear buckling: free caps {p_free:.5e} Pa, held ends {p_held:.5e} Pa")
     assert p_held > p_free
+
+
+def test_ring_collapse_gradients_by_direct_differentiation_match_finite_differences():
+    """d p_c / d (thickness, E, ovality) of the elastic-plastic ring (a smooth pressure
+    maximum) by direct differentiation along the static path, against central differences
+    of the whole predictor on the same increments (float64)."""
+    from jaximplode.shell.collapse import _reference_pressure
+
+    R, st = 0.02, StaticSettings(drop=0.99)
+
+    def ring(q):
+        mat = eqx.tree_at(lambda m: m.E, aluminium_6061_t6(), jnp.asarray(q[1], float))
+        return make_ring(R, q[0], mat, 32, ovality=q[2], contact=False)
+
+    q0 = np.asarray([0.001, 68.9e9, 0.005])
+    model, lin = jax.linearize(ring, jnp.asarray(q0))
+    p_ref = _reference_pressure(model)
+    res = predict_collapse_static(
+        model, linear=False, settings=st, tangents=[lin(jnp.eye(3)[i]) for i in range(3)]
+    )
+    lam_ref = res.history["t"][1] * st.increments  # the first increment is lam_ref / increments
+    g = res.history["dp_dtheta"]
+    fd = []
+    for i in range(3):
+        h = 1e-5 * q0[i]
+        e = np.zeros(3)
+        e[i] = h
+        pp, pm = (
+            predict_collapse_static(
+                ring(q), linear=False, settings=st, lam_ref=lam_ref, p_ref=p_ref
+            ).collapse_pressure
+            for q in (q0 + e, q0 - e)
+        )
+        fd.append((pp - pm) / (2 * h))
+    fd = np.asarray(fd)
+    dln = g * q0 / res.collapse_pressure
+    print(
+        f"p_c {res.collapse_pressure:.6e} Pa ({res.history['status']}); direct {g}; "
+        f"central FD {fd}; d ln p / d ln (t, E, ovality) {dln}"
+    )
+    assert res.collapsed and not res.history["bifurcation"]
+    np.testing.assert_allclose(g, fd, rtol=1e-4)
+    assert 2.5 < dln[0] < 3.0  # yield lowers it below the elastic ring's 3
