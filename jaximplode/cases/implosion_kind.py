@@ -4,12 +4,13 @@ closed at one end (the CASES.md experiment and parametric study). Host side only
 **Sequence of a run.**
 
 1. *(optional)* calibration: ``calibration.target_collapse_pressure > 0`` fits the wall
-   thickness (Newton on ln p_c vs ln t, the derivative by forward mode through the
-   predictor) so that the structure-only predictor collapses at that pressure.
-2. The collapse-pressure predictor (:func:`jaximplode.shell.predict_collapse`, the same as
-   ``jaximplode collapse``) loads the tube quasi-statically and returns its limit pressure
-   ``p_c`` and the pre-collapse equilibrium: the collapse pressure comes out of the shell's
-   physics, never out of the case file.
+   thickness (secant steps on ln p_c vs ln t, see :func:`calibrate`) so that the
+   structure-only predictor collapses at that pressure.
+2. The collapse-pressure predictor (``solver.method``: by default the static path following
+   of :func:`jaximplode.shell.predict_collapse_static`, the same as ``jaximplode collapse``)
+   loads the tube quasi-statically and returns its collapse pressure ``p_c`` (the first
+   loss of stability under pressure control) and the equilibrium there: the collapse
+   pressure comes out of the shell's physics, never out of the case file.
 3. The coupled dynamic run starts from that equilibrium, in water at rest at the hydrostatic
    pressure ``p_c`` (absolute); the loading boundary then raises the pressure by
    ``loading.trigger_overpressure`` (fraction) over ``loading.trigger_time`` (s), the slow
@@ -75,7 +76,12 @@ IMPLOSION_DEFAULTS: dict = {
     },
     "numerics": {"cfl": 0.5, "reconstruction": "muscl", "limiter": "van-leer", "block_steps": 200},
     "run": {"t_end": 0.006, "snapshots": 6, "deflection": 0.1, "max_steps": 2_000_000},
-    "calibration": {"target_collapse_pressure": 0.0, "tolerance": 0.002, "max_iterations": 8},
+    "calibration": {
+        "target_collapse_pressure": 0.0,
+        "tolerance": 0.002,
+        "max_iterations": 8,
+        "slope_step": 0.02,
+    },
     "sensors": {},
 }
 IMPLOSION_DEFAULTS["solver"] = dict(IMPLOSION_DEFAULTS["solver"], contact=False)
@@ -232,6 +238,15 @@ def validate(case):
         raise InputError("numerics.cfl", cfl, "a Courant number in (0, 1]")
     if not float(case["run"]["t_end"]) > 0:
         raise InputError("run.t_end", case["run"]["t_end"], "> 0 s")
+    cal = case["calibration"]
+    if not float(cal["target_collapse_pressure"]) >= 0:
+        raise InputError(
+            "calibration.target_collapse_pressure", cal["target_collapse_pressure"], ">= 0 Pa"
+        )
+    if not 0 < float(cal["slope_step"]) <= 0.2:
+        raise InputError("calibration.slope_step", cal["slope_step"], "in (0, 0.2]")
+    if not float(cal["tolerance"]) > 0:
+        raise InputError("calibration.tolerance", cal["tolerance"], "> 0 (relative)")
     pm = float(case["coupling"]["phi_mix"])
     if not 0 < pm <= 1:
         raise InputError("coupling.phi_mix", pm, "in (0, 1]")
@@ -263,13 +278,29 @@ def _ramp(case):
     return SC.ramp_options(case)
 
 
-def predict(case):
+def predict(case, *, method=None):
     """The structure-only collapse prediction of the case's tube: a
-    :class:`~jaximplode.shell.CollapseResult` (positions in the shell's own frame)."""
-    from ..shell.collapse import predict_collapse
+    :class:`~jaximplode.shell.CollapseResult` (positions in the shell's own frame).
 
+    `method` (default ``solver.method``): ``static``, the volume-controlled path following
+    of :func:`~jaximplode.shell.predict_collapse_static` stopped at the first loss of
+    stability (the coupled run then does the collapse, so no dynamic continuation), the same
+    collapse pressure as ``jaximplode collapse``; or ``dynamic``, the relaxation ramp of
+    :func:`~jaximplode.shell.predict_collapse` (a fixed number of steps, which the
+    design-gradient path differentiates)."""
+    from ..shell.collapse import predict_collapse
+    from ..shell.static import StaticSettings, predict_collapse_static
+
+    method = method or case["solver"].get("method", "static")
     with _x64(case):
         model = SC.build_model(case, contact=False)
+        if method == "static":
+            return predict_collapse_static(
+                model,
+                linear=False,
+                ramp=_ramp(case),
+                settings=StaticSettings(continue_dynamic=False),
+            )
         return predict_collapse(
             model, ramp=_ramp(case), max_ramps=case["solver"]["max_ramps"], linear=False
         )
@@ -277,44 +308,50 @@ def predict(case):
 
 def calibrate(case, *, log=None):
     """Fit ``tube.thickness`` (outer diameter kept) so that the predictor collapses at
-    ``calibration.target_collapse_pressure`` (Pa, overpressure). Newton steps on ln p_c(ln t),
-    the slope by forward mode through a predictor run of the same length. Returns
-    ``(thickness (m), list of (thickness, p_c, d ln p_c / d ln t))``."""
-    from ..shell.collapse import peak_pressure, ramp_settings
-
+    ``calibration.target_collapse_pressure`` (Pa, overpressure): secant steps on
+    ``ln p_c(ln t)``, started from the one-sided slope of two predictor runs
+    ``calibration.slope_step`` (relative thickness step) apart. A secant and not the
+    predictor's own derivative because the specimen's collapse is a loss of stability
+    located by bisection, where the static path has no smooth maximum to differentiate.
+    Returns ``(thickness (m), list of (thickness, p_c, d ln p_c / d ln t))``."""
     cal = case["calibration"]
     target = float(cal["target_collapse_pressure"])
     tol = float(cal["tolerance"])
     c = copy.deepcopy(case)
     hist = []
+
+    def p_of(t):
+        c["tube"]["thickness"] = t
+        return float(predict(c).collapse_pressure)
+
+    t = float(case["tube"]["thickness"])
+    p = p_of(t)
+    slope = None
     for _ in range(int(cal["max_iterations"])):
-        t = float(c["tube"]["thickness"])
-        res = predict(c)
-        with _x64(c):
-            model = SC.build_model(c, contact=False)
-            rs = ramp_settings(model, **_ramp(c))
-            dtype = model.X.dtype
-
-            def pc(tt, c=c, rs=rs, n=int(res.steps)):
-                return peak_pressure(SC.build_model(c, contact=False, thickness=tt), rs, n)
-
-            p, dp = jax.jvp(pc, (jnp.asarray(t, dtype),), (jnp.asarray(1.0, dtype),))
-        slope = float(dp) * t / float(p)
-        hist.append((t, res.collapse_pressure, slope))
+        if slope is None:
+            t2 = t * (1.0 + float(cal["slope_step"]))
+            slope = math.log(p_of(t2) / p) / math.log(t2 / t)
+        hist.append((t, p, slope))
         if log:
             log(
-                f"calibration: t = {t * 1e3:.5f} mm -> p_c = {res.collapse_pressure / 1e6:.4f} "
-                f"MPa (d ln p / d ln t = {slope:.3f})"
+                f"calibration: t = {t * 1e3:.5f} mm -> p_c = {p / 1e6:.4f} MPa "
+                f"(d ln p / d ln t = {slope:.3f})"
             )
-        if abs(res.collapse_pressure / target - 1.0) < tol:
+        if abs(p / target - 1.0) < tol:
             return t, hist
         if not slope > 0.5:
             raise UnphysicalError(
-                f"calibration: d ln p_c / d ln t = {slope:.3g} at t = {t} m is not positive; "
+                f"calibration: d ln p_c / d ln t = {slope:.3g} at t = {t} m is not above 0.5; "
                 "the collapse pressure does not respond to the thickness"
             )
-        c["tube"]["thickness"] = t * (target / res.collapse_pressure) ** (1.0 / slope)
-    return float(c["tube"]["thickness"]), hist
+        t_new = t * (target / p) ** (1.0 / slope)
+        p_new = p_of(t_new)
+        slope = math.log(p_new / p) / math.log(t_new / t)
+        t, p = t_new, p_new
+    hist.append((t, p, slope))
+    if abs(p / target - 1.0) >= tol and log:
+        log(f"calibration: not converged in {cal['max_iterations']} steps, p_c = {p / 1e6:.4f} MPa")
+    return t, hist
 
 
 # -- the coupled model ---------------------------------------------------------------------
@@ -541,6 +578,10 @@ def run(case, *, dtype="float32", progress=False, log=None) -> RunOutput:
     t0 = time.perf_counter()
     pred = predict(case)
     info["predictor_wall_time_s"] = time.perf_counter() - t0
+    info["predictor_method"] = case["solver"].get("method", "static")
+    if "status" in pred.history:
+        info["predictor_path_status"] = str(pred.history["status"])
+        info["predictor_increments"] = int(pred.steps)
     if log:
         log(
             f"predictor: p_c = {pred.collapse_pressure / 1e6:.4f} MPa, n = {pred.lobes}, "

@@ -138,8 +138,11 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
     grad_areas = jax.grad(lambda y: jnp.sum(station_areas(model, y)))
     G0 = grad_areas(s.x)
     K0, _ = kmat(s.x, load.Z)
-    fd0 = -(K0 @ _rates(G0, s.v))[None, :, None] * G0
-    vh = (s.v + 0.5 * h * am(s.f + fd0)) * model.free
+    # both half-kicks take the impedance implicitly: its rate on a row, Z (perimeter) /
+    # (2 pi R_eq rho_s t), grows as the section flattens (perimeter / 2 pi R_eq = 6 at 3 % of
+    # the area), and an explicit first half-kick then went unstable in full wall contact
+    # (measured: the shell gained 10^3 J of kinetic energy in a few steps)
+    vh = _impedance_kick(am, s.v, s.f, h, G0, K0)
     x = s.x + h * vh
     t = s.t + h
     f, fe, hist, eps, U, Wp, Ec, V, p = _forces(model, x, s.hist, s.eps, t, load, h)
@@ -154,8 +157,10 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
     K1, _ = kmat(x, jnp.where(dry, 0.0, load.Z))
     v = _impedance_kick(am, vh, f, h, G1, K1)
     Wext = s.Wext + 0.5 * jnp.sum((s.f_ext + fe) * (x - s.x))
-    rm = _rates(G1, 0.5 * (s.v + v))
-    Wd = s.Wd + h * rm @ (K1 @ rm)
+    # the work the impedance forces take out of the kinetic energy of the two half-kicks,
+    # -(h/4) [(v0 + vh) . f_d0(vh) + (vh + v1) . f_d1(v1)], with f_d = -G K G^T v
+    r0h, r1h = _rates(G0, vh), _rates(G1, v)
+    Wd = s.Wd + 0.25 * h * (_rates(G0, s.v + vh) @ (K0 @ r0h) + _rates(G1, vh + v) @ (K1 @ r1h))
     return eqx.tree_at(
         lambda q: (
             q.x,

@@ -73,6 +73,32 @@ def _safe_norm(a):
     return jnp.sqrt(jnp.maximum(_dot(a, a), jnp.finfo(a.dtype).tiny))
 
 
+def _unit(a):
+    return a / _safe_norm(a)[..., None]
+
+
+def _section_normal(x, xp, xm, tz):
+    """Unit normal at each node: the bisector of the normals of its two circumferential
+    segments, ``m_- `` rotated about the axial direction by half the turning angle
+    ``phi = atan2(a . (e_- x e_+), e_- . e_+)``.
+
+    Equal to the normal of the central tangent ``(x_+ - x_-) x t_z`` for a circle and to
+    second order in the node spacing on a smooth section, but smooth in the node positions
+    through a hairpin fold: there ``x_+ - x_-`` tends to zero and its normal turns by a finite
+    angle for a motion of a fraction of the wall gap (the bending stiffness of a fold tip grew
+    as ``1 / |x_+ - x_-|``, 300 times the nominal in a flattened section, beyond any stable
+    step; measured in the coupled collapse, where it fed kJ into the folds)."""
+    a = _unit(tz)
+
+    def in_plane(e):
+        return _unit(e - _dot(e, a)[..., None] * a)
+
+    em, ep = in_plane(x - xm), in_plane(xp - x)
+    phi = jnp.arctan2(_dot(a, _cross(em, ep)), _dot(em, ep))
+    m = _cross(em, a)
+    return m * jnp.cos(0.5 * phi)[..., None] + _cross(a, m) * jnp.sin(0.5 * phi)[..., None]
+
+
 def _triple(p, q, r):
     return _dot(p, _cross(q, r))
 
@@ -163,8 +189,7 @@ class ShellModel(eqx.Module):
         tt = (xp - xm) / (2.0 * dth)
         if self.ring:
             tz = jnp.zeros_like(x).at[..., 2].set(1.0)
-            n = _cross(tt, tz)
-            n = n / _safe_norm(n)[..., None]
+            n = _section_normal(x, xp, xm, tz)
             b = jnp.stack(
                 [_dot(n, xtt), jnp.zeros_like(xtt[..., 0]), jnp.zeros_like(xtt[..., 0])], axis=-1
             )
@@ -177,8 +202,7 @@ class ShellModel(eqx.Module):
             xtz = (
                 jnp.roll(up, -1, 0) - jnp.roll(dn, -1, 0) - jnp.roll(up, 1, 0) + jnp.roll(dn, 1, 0)
             ) / (4.0 * dth * dz)
-            n = _cross(tt, tz)
-            n = n / _safe_norm(n)[..., None]
+            n = _section_normal(x, xp, xm, tz)
             b = jnp.stack([_dot(n, xtt), _dot(n, xzz), _dot(n, xtz)], axis=-1)
         a = jnp.stack([_dot(tt, tt), _dot(tz, tz)], axis=-1)
         return b, a
@@ -327,7 +351,16 @@ class ShellModel(eqx.Module):
         h = self.radius * self.dtheta
         area = jnp.moveaxis(jnp.sum(self.w_corner, axis=-1), 1, 0)
         k = self.contact_stiffness * self.material.E * t * area / h**2  # (nz, nt) N/m
-        return 0.5 * jnp.sum(k[:, :, None] * pen**2)
+        # the two walls of a fold: a node's neighbours are excluded from the pairs above,
+        # yet they may not come closer than a wall thickness either (without this a hinge
+        # of one node closes through itself and its turning angle passes pi)
+        Pp, Pm = jnp.roll(P, -1, 1), jnp.roll(P, 1, 1)
+        d_fold = _safe_norm(Pp - Pm)
+        X = jnp.moveaxis(self.X, 1, 0)
+        d_ref = _safe_norm(jnp.roll(X, -1, 1) - jnp.roll(X, 1, 1))
+        gap_fold = jnp.minimum(0.5 * (jnp.roll(t, -1, 1) + jnp.roll(t, 1, 1)), 0.5 * d_ref)
+        pen_fold = jnp.maximum(gap_fold - d_fold, 0.0)
+        return 0.5 * jnp.sum(k[:, :, None] * pen**2) + 0.5 * jnp.sum(k * pen_fold**2)
 
     def contact_force(self, x):
         if not self.contact:

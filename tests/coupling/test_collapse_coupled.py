@@ -50,23 +50,8 @@ def test_specimen_collapses_in_mode_2(collapse):
 
 def test_energy_balance_closes_through_the_collapse(collapse):
     case, out = collapse
-    E, T = out.energy, out.totals
-    shell = sum(
-        E[k]
-        for k in (
-            "shell_strain",
-            "shell_plastic",
-            "shell_kinetic",
-            "contact",
-            "fluid_kinetic_lobes",
-        )
-    )
-    res = (
-        (T["energy"] - T["energy"][0])
-        + (shell - shell[0])
-        + (E["air_internal"] - E["air_internal"][0])
-        - E["external_work"]
-    )
+    E = out.energy
+    res, _ = _residual(out)
     scale = float(np.max(np.abs(E["external_work"])))
     rel = float(np.max(np.abs(res))) / scale
     print(
@@ -92,3 +77,38 @@ def test_coupling_leakage_and_contact(collapse):
     )
     assert leak < 0.02
     assert gap > 0.4 * t  # the walls' mid-surfaces stay about a thickness apart
+
+
+def _residual(out):
+    E, T = out.energy, out.totals
+    keys = ("shell_strain", "shell_plastic", "shell_kinetic", "contact", "fluid_kinetic_lobes")
+    shell = sum(E[k] for k in keys)
+    res = (
+        (T["energy"] - T["energy"][0])
+        + (shell - shell[0])
+        + (E["air_internal"] - E["air_internal"][0])
+        - E["external_work"]
+    )
+    return res, float(np.max(np.abs(E["external_work"])))
+
+
+@pytest.mark.slow
+def test_energy_balance_closes_through_full_wall_contact():
+    """The same collapse run on to 6 ms, through full wall contact along the tube and the
+    rebound (about 2 minutes). Before the fold-safe section normal and the fold-closure
+    contact (jaximplode/shell/model.py), the folds' hinge nodes fed the shell 10^3-10^4 J
+    here in a few steps."""
+    sets = tuple(s for s in SETS if not s.startswith("run.t_end")) + ("run.t_end=0.006",)
+    case = implosion_case("experiment", *sets)
+    out = IK.run(case, dtype="float64")
+    res, scale = _residual(out)
+    E = out.energy
+    print(
+        f"\nthrough full contact: loading work {scale:.1f} J, plastic {E['shell_plastic'][-1]:.1f}"
+        f" J, max residual {np.max(np.abs(res)):.2f} J = {np.max(np.abs(res)) / scale:.2e} of "
+        f"the work, final {res[-1]:.2f} J; max contact energy {np.max(E['contact']):.3f} J"
+    )
+    assert out.status == "done"
+    assert float(np.max(E["contact"])) > 0  # the walls met
+    assert float(E["shell_plastic"][-1]) < scale  # no energy from nowhere into the folds
+    assert float(np.max(np.abs(res))) / scale < 0.03

@@ -38,7 +38,7 @@ SETS = (
 def test_peak_pressure_gradients_match_central_differences():
     case = implosion_case("free-field", *SETS)
     IK.validate(case)
-    n_pred = int(IK.predict(case).steps)
+    n_pred = int(IK.predict(case, method="dynamic").steps)
     rs = ramp_settings(SC.build_model(case, contact=False), **IK._ramp(case))
 
     def peak(theta):

@@ -112,3 +112,60 @@ def test_pressure_field_matches_uniform_and_gas_is_adiabatic():
     dE = jax.grad(m.gas_energy)(V)
     np.testing.assert_allclose(float(dE), -float(m.gas_pressure_at(V)), rtol=1e-10)
     np.testing.assert_allclose(float(m.gas_pressure_at(0.5 * m.volume0)), 1e5 * 2**1.4, rtol=1e-10)
+
+
+def _hairpin(gap):
+    """A 16-node ring section folded flat (mode 2): two walls `gap` apart joined by one-node
+    hinges at x = +-a."""
+    n, a = 16, 0.03
+    s = np.linspace(0.0, 1.0, n // 2 + 1)
+    top = np.stack([a * (1 - 2 * s), np.full_like(s, 0.5 * gap), 0 * s], -1)
+    top[0, 1] = top[-1, 1] = 0.0
+    bot = top[1:-1][::-1] * np.array([1.0, -1.0, 1.0])
+    return jnp.asarray(np.concatenate([top[:-1], top[-1:], bot]))
+
+
+def test_section_normal_smooth_through_a_hairpin_fold():
+    """The section normal at a fold tip turns by O(motion / segment length), not
+    O(motion / |x_+ - x_-|): a 1 um motion of a neighbour of the tip of a hairpin closed to
+    5 um (as measured in the coupled collapse) turns the old central-tangent normal by about
+    ten degrees."""
+    from jaximplode.shell.model import _cross, _safe_norm, _section_normal
+
+    x = _hairpin(5e-6)
+    tz = jnp.zeros_like(x).at[:, 2].set(1.0)
+    dx = jnp.zeros_like(x).at[1, 0].set(1e-6)
+
+    def normals(y):
+        yp, ym = jnp.roll(y, -1, 0), jnp.roll(y, 1, 0)
+        old = _cross(yp - ym, tz)
+        return _section_normal(y, yp, ym, tz)[0], (old / _safe_norm(old)[:, None])[0]
+
+    (n0, o0), (n1, o1) = normals(x), normals(x + dx)
+    turn_new = float(jnp.arccos(jnp.clip(jnp.dot(n0, n1), -1, 1)))
+    turn_old = float(jnp.arccos(jnp.clip(jnp.dot(o0, o1), -1, 1)))
+    print(f"\ntip normal turn for 1 um: new {turn_new:.2e} rad, central tangent {turn_old:.2e}")
+    assert abs(float(n0[0]) - 1.0) < 1e-6  # the tip's normal points out of the fold
+    assert turn_new < 1e-3
+    assert turn_old > 0.1
+
+
+def test_fold_closure_contact():
+    """A hinge's two walls may not pass closer than a wall thickness. A V-shaped fold whose
+    only close pair is the hinge node's two neighbours (the pairs the wall contact excludes):
+    the contact energy is zero at a gap of 1.2 t and grows as (t - gap)^2 below."""
+    m = make_ring(0.019, 0.0009, aluminium_6061_t6(), 16, contact=True)
+    t = 0.0009
+
+    def vfold(gap):
+        x = _hairpin(gap)
+        k = np.arange(16)
+        open_ = np.where((k >= 2) & (k <= 14), 2e-3 * (np.minimum(k, 16 - k) - 1), 0.0)
+        open_[8] = 0.0
+        return x.at[:, 1].add(jnp.sign(x[:, 1]) * jnp.asarray(open_))
+
+    E = [float(m.contact_energy(vfold(g)[:, None, :])) for g in (1.2 * t, 0.9 * t, 0.8 * t)]
+    gaps = [float(jnp.linalg.norm(vfold(0.9 * t)[1] - vfold(0.9 * t)[15])) / t]
+    print(f"\nfold contact energy at gaps 1.2, 0.9, 0.8 t: {E}; neighbours {gaps[0]:.3f} t")
+    assert E[0] == 0.0 and E[1] > 0.0
+    assert abs(E[2] / E[1] - 4.0) < 1e-6  # quadratic in the penetration
