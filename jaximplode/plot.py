@@ -186,19 +186,26 @@ def _plot_fields(out: RunOutput, outdir: pathlib.Path) -> pathlib.Path | None:
     return None  # no snapshots, or 3D: no plot
 
 
-def implosion_markers(t, p, t_collapse):
+def implosion_markers(t, p, t_collapse, drop=0.5):
     """Host-side landmarks of a sensor history after the collapse onset `t_collapse` (s):
-    ``(i_trough, i_peak)``, the indices of the lowest pressure after the onset and of the
-    first water-hammer peak, the highest pressure after that trough (None if absent)."""
+    ``(i_trough, i_peak)``. The pressure wave of the collapse has arrived once the pressure
+    falls below `drop` (default one half) of its value at the onset; the first water-hammer
+    peak is the highest pressure after that, the cavitation trough the lowest between the
+    onset and that peak (None where absent). (The lowest pressure after the onset instead
+    picked the second trough of a run long enough to see the rebound.)"""
     if t_collapse is None or not np.isfinite(p).any():
         return None, None
     after = np.nonzero(t >= t_collapse)[0]
     if after.size < 3:
         return None, None
-    i_tr = int(after[np.nanargmin(p[after])])
-    rest = np.arange(i_tr, t.size)
-    i_pk = int(rest[np.nanargmax(p[rest])]) if rest.size > 1 else None
-    return i_tr, i_pk
+    low = after[p[after] < drop * p[after[0]]]
+    if low.size == 0:
+        return int(after[np.nanargmin(p[after])]), None
+    rest = after[after >= low[0]]
+    i_pk = int(rest[np.nanargmax(p[rest])])
+    before = after[after <= i_pk]
+    i_tr = int(before[np.nanargmin(p[before])])
+    return i_tr, (i_pk if i_pk > i_tr else None)
 
 
 def _plot_implosion(out: RunOutput, outdir: pathlib.Path) -> pathlib.Path | None:

@@ -53,6 +53,9 @@ register_case(
             "imperfections": dict(MEASURED),
             "setup": {"kind": "semi-confined", "confinement_inner_diameter": 0.178},
             "calibration": {"target_collapse_pressure": 3.59e6},
+            # the collapse starts at about 2.6 ms and its first water-hammer peak arrives
+            # at 6.5 ms at sensor 2 (README)
+            "run": {"t_end": 0.008, "snapshots": 8},
         },
     )
 )
