@@ -28,3 +28,13 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if "slow" in item.keywords:
             item.add_marker(skip)
+
+
+def pytest_runtest_teardown(item, nextitem):
+    """Drop the in-memory compiled executables when a test module ends (the persistent
+    cache keeps them on disk). Each executable holds its own code mappings, and one
+    process compiling the whole suite came near the kernel's limit on mappings
+    (vm.max_map_count, 65530 here): a clean-clone run crashed (SIGSEGV) inside an XLA
+    compile late in the suite, while the same test passed on its own."""
+    if nextitem is None or nextitem.module is not item.module:
+        jax.clear_caches()
