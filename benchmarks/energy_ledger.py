@@ -1,0 +1,56 @@
+"""Energy ledger of a coupled collapse through full wall contact (a diagnostic, not a test).
+
+The CI coupled-collapse case (CASES.md specimen in its confinement, 4.5 mm cells, 16 x 9
+shell) run on to 6 ms; prints the loading work, the fluid's energy change, the shell's
+strain / plastic / kinetic / contact energies, the lobes' water kinetic energy, the air's
+energy and the balance residual at 40 times. Extra ``KEY=VALUE`` arguments are ``--set``
+overrides, e.g. ``coupling.shell_safety=0.25``. ``--x64`` runs in float64.
+
+    python benchmarks/energy_ledger.py [--x64] [KEY=VALUE ...]
+"""
+
+import sys
+
+import jax
+import numpy as np
+
+
+def main(argv):
+    x64 = "--x64" in argv
+    extra = [a for a in argv if a != "--x64"]
+    if x64:
+        jax.config.update("jax_enable_x64", True)
+    from jaximplode.cases import implosion_kind as IK
+    from jaximplode.config import apply_overrides, load_case
+
+    sets = [
+        "grid.cell_size=0.0045",
+        "mesh.n_theta=16",
+        "mesh.n_z=9",
+        "setup.confinement_length=0.7",
+        "loading.trigger_overpressure=0.05",
+        "run.t_end=0.006",
+        "run.snapshots=2",
+    ] + extra
+    case = apply_overrides(load_case("experiment"), sets)
+    out = IK.run(case, dtype="float64" if x64 else "float32")
+    E, T = out.energy, out.totals
+    keys = ("shell_strain", "shell_plastic", "shell_kinetic", "contact", "fluid_kinetic_lobes")
+    shell = sum(E[k] for k in keys)
+    air = E["air_internal"] - E["air_internal"][0]
+    res = (T["energy"] - T["energy"][0]) + (shell - shell[0]) + air - E["external_work"]
+    print(f"status {out.status}, onset {out.summary.get('collapse_time')} s")
+    print(" t (ms)  W_load  dE_fluid  strain  plastic  kinetic contact  lobes    air   resid")
+    for i in np.linspace(0, len(out.time) - 1, 40).astype(int):
+        print(
+            f"{out.time[i] * 1e3:7.3f} {E['external_work'][i]:7.1f} "
+            f"{T['energy'][i] - T['energy'][0]:9.1f} {E['shell_strain'][i]:7.1f} "
+            f"{E['shell_plastic'][i]:8.1f} {E['shell_kinetic'][i]:8.1f} {E['contact'][i]:7.2f} "
+            f"{E['fluid_kinetic_lobes'][i]:6.1f} {air[i]:6.1f} {res[i]:7.2f}"
+        )
+    scale = float(np.max(np.abs(E["external_work"])))
+    print(f"max |residual| {np.max(np.abs(res)):.2f} J of {scale:.1f} J of loading work")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
