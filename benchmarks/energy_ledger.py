@@ -48,6 +48,23 @@ def main(argv):
             f"{E['shell_plastic'][i]:8.1f} {E['shell_kinetic'][i]:8.1f} {E['contact'][i]:7.2f} "
             f"{E['fluid_kinetic_lobes'][i]:6.1f} {air[i]:6.1f} {res[i]:7.2f}"
         )
+    # the residual's two sides: the fluid's own balance (loading work = fluid energy change +
+    # work on the shell) and the shell's (work received = its energies + the air's)
+    Wfs = E["fluid_work_on_shell"]
+    side_f = E["external_work"] - (T["energy"] - T["energy"][0]) - Wfs
+    side_s = Wfs - ((shell - shell[0]) + air)
+    # and the shell side's two parts: the shell's own integrator (the work of its loads,
+    # impedance and gas, against its mechanical energies) and the exchange (the fluid's
+    # p dV work against the work of the shell's loads, the gas's excluded)
+    W_sh = T["shell_external_work"] - T["shell_radiation_work"]
+    own = W_sh - (shell - shell[0])
+    cross = Wfs - (W_sh + air)
+    print(" t (ms)  W_fluid_on_shell  fluid side  shell side (own  exchange)")
+    for i in np.linspace(0, len(out.time) - 1, 20).astype(int):
+        print(
+            f"{out.time[i] * 1e3:7.3f} {Wfs[i]:10.2f} {side_f[i]:11.3f} {side_s[i]:11.3f} "
+            f"{own[i]:9.3f} {cross[i]:9.3f}"
+        )
     scale = float(np.max(np.abs(E["external_work"])))
     print(f"max |residual| {np.max(np.abs(res)):.2f} J of {scale:.1f} J of loading work")
 

@@ -145,7 +145,7 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
     vh = _impedance_kick(am, s.v, s.f, h, G0, K0)
     x = s.x + h * vh
     t = s.t + h
-    f, fe, hist, eps, U, Wp, Ec, V, p = _forces(model, x, s.hist, s.eps, t, load, h)
+    f, fe, hist, eps, U, Wp, Ec, V, p, phi = _forces(model, x, s.hist, s.eps, t, load, h, s.phi)
     G1 = grad_areas(x)
     K1, two_pi_R = kmat(x, load.Z)
     v = _impedance_kick(am, vh, f, h, G1, K1)
@@ -167,6 +167,7 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
             q.v,
             q.hist,
             q.eps,
+            q.phi,
             q.f,
             q.f_ext,
             q.t,
@@ -179,7 +180,7 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
             q.Wd,
         ),
         s,
-        (x, v, hist, eps, f, fe, t, p, V, U, Wp, Ec, Wext, Wd),
+        (x, v, hist, eps, phi, f, fe, t, p, V, U, Wp, Ec, Wext, Wd),
     )
 
 

@@ -99,6 +99,7 @@ class ShellState(eqx.Module):
     v: jax.Array
     hist: PlasticState
     eps: jax.Array  # material-point strains (for Cowper-Symonds rates)
+    phi: jax.Array  # unwrapped turning angles of the section (rad), see ShellModel.unwrap
     # forces at x
     f: jax.Array
     f_ext: jax.Array
@@ -118,7 +119,7 @@ class ShellState(eqx.Module):
     hist_peak: PlasticState
 
 
-def _forces(model: ShellModel, x, hist, eps_prev, t, load: AbstractLoad, dt):
+def _forces(model: ShellModel, x, hist, eps_prev, t, load: AbstractLoad, dt, phi_prev):
     V, dV = jax.value_and_grad(model.volume)(x)
     p = load.pressure(t, V, x)
     p = jnp.asarray(p, x.dtype)
@@ -129,8 +130,9 @@ def _forces(model: ShellModel, x, hist, eps_prev, t, load: AbstractLoad, dt):
     else:
         f_p = model.pressure_force(x, p)
     f_ext = f_p + model.gas_pressure_at(V) * dV
+    wind, phi = model.unwrap(x, phi_prev)
     if model.material.rate_dependent:
-        eps = model.material_strains(x)
+        eps = model.material_strains(x, wind)
         de = eps - eps_prev
         # equivalent (incompressible) strain rate (2/sqrt 3) sqrt(e11^2 + e22^2 + e11 e22
         # + e12^2), e12 = gamma12 / 2
@@ -138,9 +140,9 @@ def _forces(model: ShellModel, x, hist, eps_prev, t, load: AbstractLoad, dt):
         rate = 2.0 / jnp.sqrt(3.0) * jnp.sqrt(q + jnp.finfo(x.dtype).tiny) / dt
     else:
         eps, rate = eps_prev, None
-    f_int, new, U, Wp = model.internal_force(x, hist, rate)
+    f_int, new, U, Wp = model.internal_force(x, hist, rate, wind)
     f_c, Ec = model.contact_force(x)
-    return f_int + f_ext + f_c, f_ext, new, eps, U, Wp, Ec, V, jnp.mean(p)
+    return f_int + f_ext + f_c, f_ext, new, eps, U, Wp, Ec, V, jnp.mean(p), phi
 
 
 def init_state(
@@ -157,13 +159,15 @@ def init_state(
         hist = hist0
     eps0 = model.material_strains(x) if model.material.rate_dependent else jnp.zeros((), x.dtype)
     t = jnp.zeros((), x.dtype)
-    f, fe, _, eps, U, Wp, Ec, V, p = _forces(model, x, hist, eps0, t, load, dt)
+    phi0 = model.turning_angles(x)  # the start is taken unfolded (|phi| < pi everywhere)
+    f, fe, _, eps, U, Wp, Ec, V, p, phi = _forces(model, x, hist, eps0, t, load, dt, phi0)
     z = jnp.zeros((), x.dtype)
     return ShellState(
         x=x,
         v=v,
         hist=hist,
         eps=eps,
+        phi=phi,
         f=f,
         f_ext=fe,
         t=t,
@@ -190,7 +194,9 @@ def step(model: ShellModel, s: ShellState, load: AbstractLoad, dt, damping=0.0) 
         vh = (s.v + 0.5 * dt * (s.f / m - a * s.v)) * free
         x = s.x + dt * vh
         t = s.t + dt
-        f, fe, hist, eps, U, Wp, Ec, V, p = _forces(model, x, s.hist, s.eps, t, load, dt)
+        f, fe, hist, eps, U, Wp, Ec, V, p, phi = _forces(
+            model, x, s.hist, s.eps, t, load, dt, s.phi
+        )
         v = (vh + 0.5 * dt * f / m) / (1.0 + 0.5 * a * dt) * free
         Wext = s.Wext + 0.5 * jnp.sum((s.f_ext + fe) * (x - s.x))
         Wd = s.Wd + a * dt * jnp.sum(m * vh**2)
@@ -201,6 +207,7 @@ def step(model: ShellModel, s: ShellState, load: AbstractLoad, dt, damping=0.0) 
             v=v,
             hist=hist,
             eps=eps,
+            phi=phi,
             f=f,
             f_ext=fe,
             t=t,

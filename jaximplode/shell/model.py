@@ -77,7 +77,19 @@ def _unit(a):
     return a / _safe_norm(a)[..., None]
 
 
-def _section_normal(x, xp, xm, tz):
+def _turning_angle(x, xp, xm, tz):
+    """Turning angle (rad) of the section at each node, in ``(-pi, pi]``, about the axial
+    direction ``tz``: ``atan2(a . (e_- x e_+), e_- . e_+)``."""
+    a = _unit(tz)
+
+    def in_plane(e):
+        return _unit(e - _dot(e, a)[..., None] * a)
+
+    em, ep = in_plane(x - xm), in_plane(xp - x)
+    return jnp.arctan2(_dot(a, _cross(em, ep)), _dot(em, ep)), em, a
+
+
+def _section_normal(x, xp, xm, tz, wind=None):
     """Unit normal at each node: the bisector of the normals of its two circumferential
     segments, ``m_- `` rotated about the axial direction by half the turning angle
     ``phi = atan2(a . (e_- x e_+), e_- . e_+)``.
@@ -87,16 +99,26 @@ def _section_normal(x, xp, xm, tz):
     through a hairpin fold: there ``x_+ - x_-`` tends to zero and its normal turns by a finite
     angle for a motion of a fraction of the wall gap (the bending stiffness of a fold tip grew
     as ``1 / |x_+ - x_-|``, 300 times the nominal in a flattened section, beyond any stable
-    step; measured in the coupled collapse, where it fed kJ into the folds)."""
-    a = _unit(tz)
+    step; measured in the coupled collapse, where it fed kJ into the folds).
 
-    def in_plane(e):
-        return _unit(e - _dot(e, a)[..., None] * a)
-
-    em, ep = in_plane(x - xm), in_plane(xp - x)
-    phi = jnp.arctan2(_dot(a, _cross(em, ep)), _dot(em, ep))
+    `wind` (integer-valued, ``(nt, nz)``, default 0) adds ``2 pi wind`` to the turning angle:
+    atan2 wraps at a hairpin (``phi = +-pi``), where the bisector, and with it the curvature,
+    would flip. A time-stepper carries the winding from step to step
+    (:meth:`ShellModel.unwrap`), so the normal stays continuous in time through a hinge that
+    folds past flat (measured in a three-lobe coupled collapse: each wrap return-mapped up to
+    27 J of spurious plastic work)."""
+    phi, em, a = _turning_angle(x, xp, xm, tz)
+    if wind is not None:
+        phi = phi + (2.0 * jnp.pi) * wind
     m = _cross(em, a)
     return m * jnp.cos(0.5 * phi)[..., None] + _cross(a, m) * jnp.sin(0.5 * phi)[..., None]
+
+
+def _point_segment(q, a, b):
+    """Distance (m) from points `q` to the segments ``[a, b]`` (broadcast, last axis xyz)."""
+    e = b - a
+    u = jnp.clip(_dot(q - a, e) / jnp.maximum(_dot(e, e), jnp.finfo(e.dtype).tiny), 0.0, 1.0)
+    return _safe_norm(q - a - u[..., None] * e)
 
 
 def _triple(p, q, r):
@@ -182,14 +204,34 @@ class ShellModel(eqx.Module):
             gn = 2.0 * x[:, -1] - x[:, -2]
         return jnp.concatenate([g0[:, None], x, gn[:, None]], axis=1)
 
-    def _curvature(self, x):
+    def _axial_tangent(self, x):
+        """Axial tangent at the nodes (central differences with the end ghost rows)."""
+        if self.ring:
+            return jnp.zeros_like(x).at[..., 2].set(1.0)
+        xe = self._extend(x)
+        return (xe[:, 2:] - xe[:, :-2]) / (2.0 * self.dz)
+
+    def turning_angles(self, x):
+        """The section's turning angle at each node (rad, ``(nt, nz)``, in ``(-pi, pi]``)."""
+        xp, xm = jnp.roll(x, -1, 0), jnp.roll(x, 1, 0)
+        return _turning_angle(x, xp, xm, self._axial_tangent(x))[0]
+
+    def unwrap(self, x, phi_prev):
+        """``(wind, phi)``: the winding that keeps the turning angle within pi of
+        `phi_prev` (the last step's unwrapped angle, rad) and the unwrapped angle at `x`. Not
+        differentiated (the winding is piecewise constant)."""
+        raw = jax.lax.stop_gradient(self.turning_angles(x))
+        wind = jnp.round((jax.lax.stop_gradient(phi_prev) - raw) / (2.0 * jnp.pi))
+        return wind, raw + (2.0 * jnp.pi) * wind
+
+    def _curvature(self, x, wind=None):
         dth = self.dtheta
         xp, xm = jnp.roll(x, -1, 0), jnp.roll(x, 1, 0)
         xtt = (xp - 2.0 * x + xm) / dth**2
         tt = (xp - xm) / (2.0 * dth)
         if self.ring:
             tz = jnp.zeros_like(x).at[..., 2].set(1.0)
-            n = _section_normal(x, xp, xm, tz)
+            n = _section_normal(x, xp, xm, tz, wind)
             b = jnp.stack(
                 [_dot(n, xtt), jnp.zeros_like(xtt[..., 0]), jnp.zeros_like(xtt[..., 0])], axis=-1
             )
@@ -202,14 +244,15 @@ class ShellModel(eqx.Module):
             xtz = (
                 jnp.roll(up, -1, 0) - jnp.roll(dn, -1, 0) - jnp.roll(up, 1, 0) + jnp.roll(dn, 1, 0)
             ) / (4.0 * dth * dz)
-            n = _section_normal(x, xp, xm, tz)
+            n = _section_normal(x, xp, xm, tz, wind)
             b = jnp.stack([_dot(n, xtt), _dot(n, xzz), _dot(n, xtz)], axis=-1)
         a = jnp.stack([_dot(tt, tt), _dot(tz, tz)], axis=-1)
         return b, a
 
-    def strains(self, x):
+    def strains(self, x, wind=None):
         """Membrane strains at corners ``(nt, nz, 4, 3)`` and bending strains at nodes
-        ``(nt, nz, 3)`` (1/m), Voigt ``[theta theta, zz, 2 theta z]``."""
+        ``(nt, nz, 3)`` (1/m), Voigt ``[theta theta, zz, 2 theta z]``; `wind` as in
+        :meth:`unwrap`."""
         th, zz = self._corner_tangents(x)
         a11, a22, a12 = _dot(th, th), _dot(zz, zz), _dot(th, zz)
         A = self.A_corner
@@ -218,7 +261,7 @@ class ShellModel(eqx.Module):
             [0.5 * (a11 - A11) / A11, 0.5 * (a22 - A22) / A22, (a12 - A12) / jnp.sqrt(A11 * A22)],
             axis=-1,
         )
-        b, _ = self._curvature(x)
+        b, _ = self._curvature(x, wind)
         B, An = self.B_node, self.A_node
         kap = jnp.stack(
             [
@@ -237,8 +280,8 @@ class ShellModel(eqx.Module):
         W = self.w_corner[:, :, :, None] * self.thickness[:, :, None, None] * self.zeta_w
         return eps, zeta, W
 
-    def material_strains(self, x):
-        em, kap = self.strains(x)
+    def material_strains(self, x, wind=None):
+        em, kap = self.strains(x, wind)
         eps, _, _ = self._points(em, kap)
         return eps
 
@@ -249,11 +292,12 @@ class ShellModel(eqx.Module):
         eps, _, W = self._points(em, kap)
         return jnp.sum(W * self.material.energy_density(eps))
 
-    def internal_force(self, x, hist: PlasticState, rate=None):
-        """Internal nodal forces (N) ``(nt, nz, 3)`` with the return-mapped history.
+    def internal_force(self, x, hist: PlasticState, rate=None, wind=None):
+        """Internal nodal forces (N) ``(nt, nz, 3)`` with the return-mapped history (`wind`
+        as in :meth:`unwrap`).
 
         Returns ``(force, new_hist, elastic_energy, plastic_work)``."""
-        (em, kap), vjp = jax.vjp(self.strains, x)
+        (em, kap), vjp = jax.vjp(lambda y: self.strains(y, wind), x)
         eps, zeta, W = self._points(em, kap)
         if rate is None:
             rate = jnp.zeros(eps.shape[:-1], x.dtype)
@@ -352,12 +396,15 @@ class ShellModel(eqx.Module):
         area = jnp.moveaxis(jnp.sum(self.w_corner, axis=-1), 1, 0)
         k = self.contact_stiffness * self.material.E * t * area / h**2  # (nz, nt) N/m
         # the two walls of a fold: a node's neighbours are excluded from the pairs above,
-        # yet they may not come closer than a wall thickness either (without this a hinge
-        # of one node closes through itself and its turning angle passes pi)
+        # yet neither may come closer than a wall thickness to the node's other segment
+        # (without this a hinge of one node closes through itself: its turning angle passes
+        # pi, where the section normal, and with it the curvature, flips; measured in a
+        # three-lobe collapse, where each flip return-mapped ~1 J of spurious plastic work)
         Pp, Pm = jnp.roll(P, -1, 1), jnp.roll(P, 1, 1)
-        d_fold = _safe_norm(Pp - Pm)
+        d_fold = jnp.minimum(_point_segment(Pp, P, Pm), _point_segment(Pm, P, Pp))
         X = jnp.moveaxis(self.X, 1, 0)
-        d_ref = _safe_norm(jnp.roll(X, -1, 1) - jnp.roll(X, 1, 1))
+        Xp, Xm = jnp.roll(X, -1, 1), jnp.roll(X, 1, 1)
+        d_ref = jnp.minimum(_point_segment(Xp, X, Xm), _point_segment(Xm, X, Xp))
         gap_fold = jnp.minimum(0.5 * (jnp.roll(t, -1, 1) + jnp.roll(t, 1, 1)), 0.5 * d_ref)
         pen_fold = jnp.maximum(gap_fold - d_fold, 0.0)
         return 0.5 * jnp.sum(k[:, :, None] * pen**2) + 0.5 * jnp.sum(k * pen_fold**2)

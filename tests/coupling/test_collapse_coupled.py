@@ -112,3 +112,44 @@ def test_energy_balance_closes_through_full_wall_contact():
     assert float(np.max(E["contact"])) > 0  # the walls met
     assert float(E["shell_plastic"][-1]) < scale  # no energy from nowhere into the folds
     assert float(np.max(np.abs(res))) / scale < 0.03
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="known defect, open: the coupled load puts p A / 3 on each end cap, not p A",
+)
+def test_station_load_carries_the_full_end_load_on_the_caps():
+    """A uniform column pressure p on the coupled shell should press each end cap with
+    p A (A the cap's area), as the exact ``-p dV/dx`` does. The station load takes the caps'
+    share from their fan volumes with the fluid frame's origin as apex, which move by A/3
+    per unit of axial cap motion: measured 154.9 N against 463.2 N at 1 MPa for the
+    Al_150_2 tube. Its work is also not seen by the fluid, whose columns stay at the rows'
+    reference positions (Al_150_2 shortens by 20 mm, 41 %, when it collapses: 94 J of cap
+    work against a 73 J exchange mismatch in float64). Strict: it fails loudly once fixed."""
+    import dataclasses
+
+    import jax
+    import jax.numpy as jnp
+
+    from jaximplode.cases import shell_cases as SC
+    from jaximplode.coupling.coupled import StationLoad, column_maps
+
+    case = implosion_case("Al_150_2", "grid.cell_size=0.003", "mesh.n_theta=24", "mesh.n_z=9")
+    IK.validate(case)
+    shell = SC.build_model(case, contact=False)
+    rn, zn, za, zb = IK.fluid_nodes(case)
+    # the shell in the fluid's frame and the column maps, as build_coupled makes them
+    shell = dataclasses.replace(shell, X=shell.X + jnp.asarray([0.0, 0.0, za]))
+    Wc, Wr, j0, j1 = column_maps(zn, za, float(shell.length), shell.n_z)
+    p = 1.0e6
+    dz = jnp.asarray(np.diff(zn))
+    P = jnp.asarray(Wc).T @ (dz * p)
+    z = jnp.zeros_like(dz)
+    load = StationLoad(P, jnp.asarray([p, p]), p, jnp.asarray(Wc), dz, z + p, z)
+    x = shell.X
+    f = load.force(shell, x)
+    fe = -p * jax.grad(shell.volume)(x)
+    got, want = float(jnp.sum(f[:, 0, 2])), float(jnp.sum(fe[:, 0, 2]))
+    print(f"\naxial load on the low cap: station load {got:.1f} N, exact {want:.1f} N")
+    assert abs(got / want - 1.0) < 0.01

@@ -139,6 +139,44 @@ def test_contact_and_energy_balance_through_collapse():
     assert lobe_count(r, s.x) == 2
 
 
+def test_plastic_short_tube_collapse_closes_its_energy_balance():
+    """The shell of the ``Al_150_2`` case (25.4 x 1 mm Al 6061-T6, L/D = 2, free caps, the
+    measured imperfections, air at 1 bar inside) crushed in vacuum at 1.1 x its 25 MPa
+    collapse pressure, undamped, until its walls lie on each other: external work (pressure
+    and air) = strain + plastic + kinetic + contact energy within 1 %. Before the fold
+    contact measured a neighbour against the hinge's other segment and the stepper carried
+    the turning angle's winding, hinges folded past flat and each wrap of the turning angle
+    flipped their curvature: this run's balance was off by 332 J of 616 J at 0.54 ms (and by
+    1.8 kJ at 9 ms), all of it spurious plastic work."""
+    from jaximplode.cases import implosion_kind as IK
+    from jaximplode.cases import shell_cases as SC
+    from jaximplode.config import load_case
+
+    case = load_case("Al_150_2")
+    IK.validate(case)
+    case["solver"]["dtype"] = "float64"
+    m = SC.build_model(case, contact=True)
+    t = float(case["tube"]["thickness"])
+    load = PressureRamp(p0=float(m.gas_pressure) + 1.1 * 25e6)
+    dt = float(m.stable_dt(0.8))
+    n_save = 20
+    s0 = init_state(m, load, dt=dt)
+    s, h = simulate(m, s0, load, dt=dt, n_save=n_save, save_every=int(np.ceil(6e-4 / dt / n_save)))
+    h = jax.tree.map(np.asarray, h)
+    res = h["Wext"] - (h["U"] + h["Wp"] + h["K"] + h["Ec"] + h["Wd"])
+    rel = np.abs(res).max() / np.abs(h["Wext"]).max()
+    gap = float(m.min_wall_gap(s.x))
+    Rm = float(m.radius)
+    print(
+        f"lobes {lobe_count(m, s.x)}, r_min/R {h['r_min'][-1] / Rm:.3f}, min gap/t {gap / t:.3f}, "
+        f"Wext {h['Wext'][-1]:.1f} J, Wp {h['Wp'][-1]:.1f} J, "
+        f"max |residual| {np.abs(res).max():.3f} J = {rel:.2e}"
+    )
+    assert h["r_min"][-1] < 0.2 * Rm  # the walls lie on each other
+    assert gap > -0.05 * t  # and do not cross
+    assert rel < 0.01
+
+
 def test_yield_governed_tube_collapses_below_elastic_buckling():
     """25.4 mm x 1 mm Al 6061-T6 at L/D = 2: yield governs the collapse."""
     t = 0.001

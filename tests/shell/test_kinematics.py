@@ -153,7 +153,8 @@ def test_section_normal_smooth_through_a_hairpin_fold():
 def test_fold_closure_contact():
     """A hinge's two walls may not pass closer than a wall thickness. A V-shaped fold whose
     only close pair is the hinge node's two neighbours (the pairs the wall contact excludes):
-    the contact energy is zero at a gap of 1.2 t and grows as (t - gap)^2 below."""
+    the contact energy is zero at a gap of 1.2 t and grows as (t - d)^2 below, d the
+    distance from a neighbour to the hinge's other segment."""
     m = make_ring(0.019, 0.0009, aluminium_6061_t6(), 16, contact=True)
     t = 0.0009
 
@@ -168,4 +169,34 @@ def test_fold_closure_contact():
     gaps = [float(jnp.linalg.norm(vfold(0.9 * t)[1] - vfold(0.9 * t)[15])) / t]
     print(f"\nfold contact energy at gaps 1.2, 0.9, 0.8 t: {E}; neighbours {gaps[0]:.3f} t")
     assert E[0] == 0.0 and E[1] > 0.0
-    assert abs(E[2] / E[1] - 4.0) < 1e-6  # quadratic in the penetration
+
+    def gap(g):  # a neighbour's distance to the hinge's other segment (numpy, independent)
+        x = np.asarray(vfold(g))
+        q, a, b = x[1], x[0], x[15]
+        u = np.clip(np.dot(q - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+        return np.linalg.norm(q - a - u * (b - a))
+
+    ratio = ((t - gap(0.8 * t)) / (t - gap(0.9 * t))) ** 2
+    assert abs(E[2] / E[1] - ratio) < 1e-6  # quadratic in the penetration
+
+
+def test_fold_contact_stops_a_hinge_folding_back_onto_its_wall():
+    """A one-node hinge folded past a hairpin: the tip's neighbour lies on the tip's other
+    segment (the walls overlap, the turning angle is pi, where the section normal flips),
+    while the two neighbours stay far more than a wall thickness apart. The fold contact
+    measures the neighbour's distance to that segment, not to the other neighbour, so it
+    resists with its full penalty ``k/2 t^2``; a point-point gap saw nothing here."""
+    t = 0.0009
+    m = make_ring(0.019, t, aluminium_6061_t6(), 16, contact=True)
+    x = _hairpin(1.5 * t)
+    x_back = x.at[1].set(0.5 * (x[0] + x[15]))  # on the segment [x_0, x_15]
+    neighbours = float(jnp.linalg.norm(x_back[1] - x_back[15]))
+    E_flat = float(m.contact_energy(x[:, None, :]))
+    E_back = float(m.contact_energy(x_back[:, None, :]))
+    area = float(jnp.sum(m.w_corner[1]))
+    h = float(m.radius) * 2.0 * np.pi / 16
+    k = float(m.contact_stiffness * m.material.E) * t * area / h**2
+    print(f"\nneighbours {neighbours / t:.2f} t apart; E {E_flat:.3g} -> {E_back:.4g} J")
+    assert neighbours > 3.0 * t
+    assert E_flat == 0.0
+    np.testing.assert_allclose(E_back, 0.5 * k * t**2, rtol=1e-6)
