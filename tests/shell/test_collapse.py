@@ -175,6 +175,9 @@ def test_plastic_short_tube_collapse_closes_its_energy_balance():
     assert h["r_min"][-1] < 0.2 * Rm  # the walls lie on each other
     assert gap > -0.05 * t  # and do not cross
     assert rel < 0.01
+    # the short tube crushes in a higher mode than the specimen's n = 2 (the shell alone in
+    # vacuum; the coupled Al_150_2 run's final section counts 2, see the README)
+    assert lobe_count(m, s.x) >= 3
 
 
 def test_yield_governed_tube_collapses_below_elastic_buckling():
