@@ -4,9 +4,12 @@ The CI coupled-collapse case (CASES.md specimen in its confinement, 4.5 mm cells
 shell) run on to 6 ms; prints the loading work, the fluid's energy change, the shell's
 strain / plastic / kinetic / contact energies, the lobes' water kinetic energy, the air's
 energy and the balance residual at 40 times. Extra ``KEY=VALUE`` arguments are ``--set``
-overrides, e.g. ``coupling.shell_safety=0.25``. ``--x64`` runs in float64.
+overrides, e.g. ``coupling.shell_safety=0.25``. ``--x64`` runs in float64. Given a
+``results.h5`` of any implosion run instead (e.g. of ``jaximplode run Al_150_2``), it prints
+the same ledger from the file without running anything.
 
     python benchmarks/energy_ledger.py [--x64] [KEY=VALUE ...]
+    python benchmarks/energy_ledger.py RESULTS.h5
 """
 
 import sys
@@ -34,16 +37,20 @@ def main(argv):
     ] + extra
     case = apply_overrides(load_case("experiment"), sets)
     out = IK.run(case, dtype="float64" if x64 else "float32")
-    E, T = out.energy, out.totals
+    print(f"status {out.status}, onset {out.summary.get('collapse_time')} s")
+    ledger(out.time, out.energy, out.totals)
+
+
+def ledger(time, E, T):
+    """Print the energy ledger of an implosion run's ``energy`` and ``totals`` histories."""
     keys = ("shell_strain", "shell_plastic", "shell_kinetic", "contact", "fluid_kinetic_lobes")
     shell = sum(E[k] for k in keys)
     air = E["air_internal"] - E["air_internal"][0]
     res = (T["energy"] - T["energy"][0]) + (shell - shell[0]) + air - E["external_work"]
-    print(f"status {out.status}, onset {out.summary.get('collapse_time')} s")
     print(" t (ms)  W_load  dE_fluid  strain  plastic  kinetic contact  lobes    air   resid")
-    for i in np.linspace(0, len(out.time) - 1, 40).astype(int):
+    for i in np.linspace(0, len(time) - 1, 40).astype(int):
         print(
-            f"{out.time[i] * 1e3:7.3f} {E['external_work'][i]:7.1f} "
+            f"{time[i] * 1e3:7.3f} {E['external_work'][i]:7.1f} "
             f"{T['energy'][i] - T['energy'][0]:9.1f} {E['shell_strain'][i]:7.1f} "
             f"{E['shell_plastic'][i]:8.1f} {E['shell_kinetic'][i]:8.1f} {E['contact'][i]:7.2f} "
             f"{E['fluid_kinetic_lobes'][i]:6.1f} {air[i]:6.1f} {res[i]:7.2f}"
@@ -60,9 +67,9 @@ def main(argv):
     own = W_sh - (shell - shell[0])
     cross = Wfs - (W_sh + air)
     print(" t (ms)  W_fluid_on_shell  fluid side  shell side (own  exchange)")
-    for i in np.linspace(0, len(out.time) - 1, 20).astype(int):
+    for i in np.linspace(0, len(time) - 1, 20).astype(int):
         print(
-            f"{out.time[i] * 1e3:7.3f} {Wfs[i]:10.2f} {side_f[i]:11.3f} {side_s[i]:11.3f} "
+            f"{time[i] * 1e3:7.3f} {Wfs[i]:10.2f} {side_f[i]:11.3f} {side_s[i]:11.3f} "
             f"{own[i]:9.3f} {cross[i]:9.3f}"
         )
     scale = float(np.max(np.abs(E["external_work"])))
@@ -70,4 +77,10 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    if len(sys.argv) == 2 and sys.argv[1].endswith(".h5"):
+        from jaximplode.io import read_results
+
+        d = read_results(sys.argv[1])
+        ledger(d["time"], d["energy"], d["totals"])
+    else:
+        main(sys.argv[1:])
