@@ -2,10 +2,18 @@
 
 from .added_mass import AddedMass
 from .coupled import CoupledSolver, CoupledState, advance, column_maps, station_areas
-from .embedded import EmbeddedGeometry, embedded_geometry, embedded_rhs, mix, wall_pressure
+from .embedded import (
+    ColumnBody,
+    EmbeddedGeometry,
+    embedded_geometry,
+    embedded_rhs,
+    mix,
+    wall_pressure,
+)
 
 __all__ = [
     "AddedMass",
+    "ColumnBody",
     "CoupledSolver",
     "CoupledState",
     "EmbeddedGeometry",

@@ -43,6 +43,7 @@ from ..shell.model import ShellModel
 from .added_mass import AddedMass
 from .embedded import (
     EmbeddedGeometry,
+    as_body,
     cut_state,
     embedded_geometry,
     embedded_rhs,
@@ -338,22 +339,26 @@ class CoupledSolver(eqx.Module):
         Z_col = jnp.zeros_like(p_col) if Z_col is None else Z_col
         return StationLoad(P, p_cap, p_mean, self.W_col, dz, p_col, Z_col)
 
-    def _advance_fluid(self, U, t, R0, R1, w, dt):
-        """SSP-RK3 on the extensive amounts with the geometry at the stage times. Returns the
-        new cell averages, the stage-weighted wall pressure of each column (Pa), the new
-        geometry and ``(boundary inflow power, wall power)`` (W), the rates by which the
-        step changes the fluid's total energy."""
+    def _advance_fluid(self, U, t, b0, b1, w, dt, w_cap=(0.0, 0.0), bh=None):
+        """SSP-RK3 on the extensive amounts with the geometry at the stage times (bodies
+        `b0`, `b1` and `bh` at the step's start, end and middle, by default the mean of the
+        two). Returns the new cell averages, the stage-weighted wall pressure of each column
+        (Pa), the new geometry and ``(boundary inflow power, wall power)`` (W), the rates by
+        which the step changes the fluid's total energy."""
         F, grid = self.fluid, self.fluid.grid
         m = F.model
-        g0, g1, gh = self.geometry(R0), self.geometry(R1), self.geometry(0.5 * (R0 + R1))
+        b0, b1 = as_body(b0), as_body(b1)
+        if bh is None:
+            bh = jax.tree.map(lambda a, b: 0.5 * (a + b), b0, b1)
+        g0, g1, gh = self.geometry(b0), self.geometry(b1), self.geometry(bh)
         Q0 = U * (grid.volumes() * g0.phi)[None]
+        e_in, pw_in = [], []
 
         def L(V, g, tt):
-            dQ, e = embedded_rhs(F, V, tt, g, w)
+            dQ, e, pw = embedded_rhs(F, V, tt, g, w, w_cap)
             e_in.append(e)
+            pw_in.append(pw)
             return dQ
-
-        e_in = []
 
         def p_wall(V, g):
             qc = cut_state(m.cons_to_prim(V), g)
@@ -367,12 +372,11 @@ class CoupledSolver(eqx.Module):
         Un, _ = mix(grid, g1, Q3, self.phi_mix)
         # SSP-RK3's effective weights of its three stage operators: 1/6, 1/6, 2/3
         pw = [p_wall(U, g0), p_wall(U1, g1), p_wall(U2, gh)]
-        aw = [jnp.sum(g.wall_area, axis=0) for g in (g0, g1, gh)]
         p_bar = (pw[0] + pw[1] + 4.0 * pw[2]) / 6.0
-        power = (pw[0] * aw[0] + pw[1] * aw[1] + 4.0 * pw[2] * aw[2]) / 6.0 * w
+        power = (pw_in[0] + pw_in[1] + 4.0 * pw_in[2]) / 6.0
         e_bar = (e_in[0] + e_in[1] + 4.0 * e_in[2]) / 6.0
         af = grid.angular_factor
-        return Un, p_bar, g1, (af * e_bar, af * jnp.sum(power))
+        return Un, p_bar, g1, (af * e_bar, af * power)
 
     def step(self, st: CoupledState, t1) -> CoupledState:
         fs = st.fluid

@@ -1,19 +1,23 @@
 """A moving embedded boundary r = R(z, t) in a 2D axisymmetric finite-volume fluid.
 
 The shell is seen by the fluid as a body of revolution whose radius in each axial column of
-the fluid grid is the *equivalent radius* ``R_j(t)`` (the radius of the circle with the area
-enclosed by the shell's outer surface at that station). The body occupies ``r < R_j`` in
-column ``j``; the fluid occupies the rest. The scheme is the conservative cut-cell method of
+the fluid grid is the *equivalent radius* ``R_j(t)`` (the radius of the circle with the
+body's mean section in that column). The body occupies ``r < R_j`` in column ``j``, over the
+axial part of the column it spans (all of it but in the end caps' columns); the fluid
+occupies the rest. The scheme is the conservative cut-cell method of
 the level-set sharp-interface solvers (Meyer, Devesa, Hickel, Hu & Adams, J. Comput. Phys.
 229, 2010; Hu, Khoo, Adams & Huang, J. Comput. Phys. 219, 2006; JAX-Fluids, Bezgin, Schmidt &
 Adams, Comput. Phys. Commun. 282, 2023), specialised to a boundary that is a cylinder in each
 column, so every geometric quantity is exact and closed-form:
 
 - the fluid fraction of a cell, ``phi = (r+^2 - clip(R, r-, r+)^2) / (r+^2 - r-^2)``;
-- the apertures of the radial faces (1 outside the body, 0 inside) and of the axial faces
-  (the annulus outside ``max(R_j, R_j+1)``), and the *step* walls where two columns of
-  different radius meet (the end caps are such steps);
-- the wall area ``R_j dz_j`` (per radian) in the cut cell of each column.
+- the apertures of the radial faces (1 outside the body, closed over the spanned part
+  inside) and of the axial faces (the annulus outside the largest radius of the bodies that
+  reach the face), and the *step* walls where two columns of different radius meet;
+- the wall area ``R_j L_j`` (per radian, ``L_j`` the span) in the cut cell of each column;
+- an end cap inside its column: an axial wall over ``r < R_j`` that moves with the cap, with
+  its own wall Riemann problem in each cell it crosses (a cap on a face lies at the start of
+  the next column's gap, so the caps are always such walls).
 
 Conserved quantities are stored as cell averages ``U``; the update acts on the extensive
 amounts ``Q = phi V U``, so a moving wall changes the cell volume while the wall flux carries
@@ -25,8 +29,10 @@ and wall areas, so a uniform state at rest stays at rest to round-off whatever R
 
 Small and newly uncovered cells are handled by conservative *mixing* (Hu et al. 2006): in
 each column, every cell inside or just cut by the body whose fluid fraction is below
-`phi_mix` is pooled with the first cell outward with ``phi >= phi_mix``; the pool's extensive
-amounts are shared as one average state. Mass, momentum and energy are conserved exactly,
+`phi_mix` is pooled with the first cell outward with ``phi >= phi_mix``; in a cap's column a
+small cell (the fluid between the cap and the column's outer face) is pooled axially with
+the cell beyond that face. The pool's extensive amounts are shared as one average state.
+Mass, momentum and energy are conserved exactly,
 cells that become covered hand their content to the pool, and the time step is that of full
 cells. Cells inside the body hold the pool state (a ghost value for the reconstruction, whose
 flux through closed faces is zero), mirrored about the wall velocity.
@@ -41,7 +47,38 @@ from jax import lax
 
 from ..fluid.boundary import pad, padded_metrics
 
-__all__ = ["EmbeddedGeometry", "embedded_geometry", "embedded_rhs", "mix", "wall_pressure"]
+__all__ = [
+    "ColumnBody",
+    "EmbeddedGeometry",
+    "as_body",
+    "embedded_geometry",
+    "embedded_rhs",
+    "mix",
+    "wall_pressure",
+]
+
+
+class ColumnBody(eqx.Module):
+    """The body as the fluid sees it, one cylinder per axial column ``j``: radius `R`
+    ``(nz,)`` (m; 0 where there is no body) and the gaps `g_lo`, `g_hi` ``(nz,)`` (-) between
+    the column's low / high face and the body's ends, as fractions of the column width. The
+    gaps are 0 where the body reaches the face; a column with ``g_hi > 0`` holds the body's
+    high end cap, an axial wall at ``z_{j+1} - g_hi dz_j`` with the fluid on its +z side (and
+    ``g_lo > 0`` the low cap, fluid on its -z side)."""
+
+    R: jax.Array
+    g_lo: jax.Array
+    g_hi: jax.Array
+
+
+def as_body(body) -> ColumnBody:
+    """A :class:`ColumnBody` from itself or from column radii alone (no gaps: the body fills
+    its columns and its ends are steps on the fluid's faces)."""
+    if isinstance(body, ColumnBody):
+        return body
+    R = jnp.asarray(body)
+    z = jnp.zeros_like(R)
+    return ColumnBody(R, z, z)
 
 
 class EmbeddedGeometry(eqx.Module):
@@ -49,8 +86,11 @@ class EmbeddedGeometry(eqx.Module):
 
     Shapes for a grid ``(nr, nz)``: `phi` ``(nr, nz)``; `ap_r` ``(nr+1, nz)``; `ap_z`
     ``(nr, nz+1)``; `blk_lo` / `blk_hi` ``(nr, nz)`` the fractions of a cell's low / high
-    z-face closed by the neighbour column's body; `wall_area` ``(nr, nz)`` nonzero in cut
-    cells; `cut` ``(nr, nz)`` one-hot per body column; `R` ``(nz,)`` (m).
+    z-face closed by a body the cell's fluid touches there (the neighbour column's, a
+    staircase step); `wall_area` ``(nr, nz)`` the radial wall in cut cells; `cut` ``(nr, nz)``
+    one-hot per body column; `R` ``(nz,)`` (m); `cap_area` ``(nr, nz)`` the axial wall of an
+    end cap inside a column; `cap_dir` ``(nz,)`` +1 in the high cap's column (fluid on the
+    cap's +z side), -1 in the low cap's, 0 elsewhere.
     """
 
     phi: jax.Array
@@ -61,32 +101,54 @@ class EmbeddedGeometry(eqx.Module):
     wall_area: jax.Array
     cut: jax.Array
     R: jax.Array
+    cap_area: jax.Array
+    cap_dir: jax.Array
 
 
-def embedded_geometry(grid, R) -> EmbeddedGeometry:
-    """Geometry for column radii `R` ``(nz,)`` (m; 0 where there is no body)."""
+def embedded_geometry(grid, body) -> EmbeddedGeometry:
+    """Geometry of a :class:`ColumnBody` (or of column radii `R` ``(nz,)``, m, alone).
+
+    In column ``j`` the body is the cylinder ``r < R_j`` over the axial fraction
+    ``ell_j = 1 - g_lo - g_hi`` of the column, so a cell's fluid fraction is
+    ``1 - ell_j c_ij`` with ``c_ij`` the part of its ring inside ``R_j``; its radial faces
+    inside ``R_j`` are closed over ``ell_j``; an axial face is closed up to the largest
+    radius of the columns whose body reaches it; an end cap inside a column is an axial
+    wall over ``r < R_j``. With no gaps this is the plain staircase of columns."""
+    b = as_body(body)
+    R = b.R
     r = grid.nodes[0]
     rm, rp = r[:-1, None], r[1:, None]
     dz = grid.widths(1)[None, :]
-    R2 = R[None, :]
     ring = rp**2 - rm**2
+    has = R > 0
+    zero = jnp.zeros_like(R)
+    ell = jnp.where(has, 1.0 - b.g_lo - b.g_hi, 0.0)
+    reach_lo = has & (b.g_lo <= 0)
+    reach_hi = has & (b.g_hi <= 0)
 
-    def clipped_sq(Rc):
-        return jnp.clip(Rc, rm, rp) ** 2
+    def covered(Rc):
+        return (jnp.clip(Rc[None, :], rm, rp) ** 2 - rm**2) / ring
 
-    phi = (rp**2 - clipped_sq(R2)) / ring
-    ap_r = (r[:, None] > R2).astype(r.dtype)
-    Rpad = jnp.concatenate([jnp.zeros((1,), R.dtype), R, jnp.zeros((1,), R.dtype)])
-    Rlo, Rhi = Rpad[:-1][None, :], Rpad[1:][None, :]  # (1, nz+1): columns either side of a face
-    ap_z = (rp**2 - clipped_sq(jnp.maximum(Rlo, Rhi))) / ring
-    own = clipped_sq(R2)
-    nb_hi = clipped_sq(Rpad[2:][None, :])  # the body of column j+1
-    nb_lo = clipped_sq(Rpad[:-2][None, :])  # the body of column j-1
-    blk_hi = jnp.maximum(nb_hi - own, 0.0) / ring
-    blk_lo = jnp.maximum(nb_lo - own, 0.0) / ring
-    cut = ((R2 >= rm) & (R2 < rp) & (R2 > 0)).astype(r.dtype)
-    wall_area = cut * R2 * dz
-    return EmbeddedGeometry(phi, ap_r, ap_z, blk_lo, blk_hi, wall_area, cut, R)
+    cR = covered(R)
+    phi = 1.0 - ell[None, :] * cR
+    ap_r = 1.0 - ell[None, :] * (r[:, None] <= R[None, :]).astype(r.dtype)
+    # face f lies between columns f-1 and f: closed up to the larger radius of the bodies
+    # that reach it
+    Rh = jnp.where(reach_hi, R, zero)
+    Rl = jnp.where(reach_lo, R, zero)
+    z1 = jnp.zeros((1,), R.dtype)
+    rho_f = jnp.maximum(jnp.concatenate([z1, Rh]), jnp.concatenate([Rl, z1]))
+    cf = covered(rho_f)
+    ap_z = 1.0 - cf
+    blk_lo = jnp.maximum(cf[:, :-1] - reach_lo[None, :] * cR, 0.0)
+    blk_hi = jnp.maximum(cf[:, 1:] - reach_hi[None, :] * cR, 0.0)
+    cut = ((R[None, :] >= rm) & (R[None, :] < rp) & has[None, :] & (ell[None, :] > 0)).astype(
+        r.dtype
+    )
+    wall_area = cut * R[None, :] * ell[None, :] * dz
+    cap_dir = jnp.where(has & (b.g_hi > 0), 1, jnp.where(has & (b.g_lo > 0), -1, 0)).astype(r.dtype)
+    cap_area = 0.5 * cR * ring * jnp.abs(cap_dir)[None, :]
+    return EmbeddedGeometry(phi, ap_r, ap_z, blk_lo, blk_hi, wall_area, cut, R, cap_area, cap_dir)
 
 
 def _cutoff(model):
@@ -121,12 +183,21 @@ def ghost_fill(model, q, geo, w):
     return jnp.where(inside[None], qc[:, None, :], q)
 
 
-def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w):
-    """``(dQ/dt, e_in)``: the rate of the extensive amounts (per radian) of the fluid outside
-    the body, shape of `U`, and the energy inflow through the domain's faces (W per radian).
+def cap_velocity(geo: EmbeddedGeometry, w_cap):
+    """Axial velocity (m/s, +z) of the cap wall in each column ``(nz,)``, from the low and
+    high caps' velocities `w_cap` ``(2,)``."""
+    w_cap = jnp.asarray(w_cap, geo.R.dtype)
+    return jnp.where(geo.cap_dir > 0, w_cap[1], jnp.where(geo.cap_dir < 0, w_cap[0], 0.0))
+
+
+def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w, w_cap=(0.0, 0.0)):
+    """``(dQ/dt, e_in, power)``: the rate of the extensive amounts (per radian) of the fluid
+    outside the body, shape of `U`, the energy inflow through the domain's faces and the
+    power the moving walls put into the fluid (both W per radian).
 
     `solver` is a 2D axisymmetric :class:`~jaximplode.fluid.solver.FluidSolver`; `w` the
-    wall velocity of each column (m/s, along +r).
+    radial wall velocity of each column (m/s, along +r); `w_cap` the axial velocities of the
+    low and high end caps (m/s, along +z), walls inside their columns.
     """
     model, grid = solver.model, solver.grid
     q = model.cons_to_prim(U)
@@ -162,28 +233,65 @@ def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w):
     pw = wall_pressure(model, qc, w, qc[iu])[None, :]
     dQ = dQ.at[iu].add(pw * geo.wall_area)
     dQ = dQ.at[iE].add(pw * w[None, :] * geo.wall_area)
-    # step walls (caps and the staircase between columns), at rest along z
+    power = jnp.sum(pw * w[None, :] * geo.wall_area)
+    # the end caps inside their columns: axial walls moving at w_cap, normal n = cap_dir
+    # into the fluid, each cell's wall Riemann problem with its own state
+    n = geo.cap_dir[None, :]
+    wn = n * cap_velocity(geo, w_cap)[None, :]
+    pc = wall_pressure(model, q, wn, n * q[iv])
+    dQ = dQ.at[iv].add(n * pc * geo.cap_area)
+    dQ = dQ.at[iE].add(pc * wn * geo.cap_area)
+    power = power + jnp.sum(pc * wn * geo.cap_area)
+    # step walls (the staircase between columns, caps on a face), at rest along z
     az = grid.face_areas(1)
     # a wall on a cell's high face has its fluid-side normal along -z, and vice versa
     p_hi = wall_pressure(model, q, 0.0, -q[iv])
     p_lo = wall_pressure(model, q, 0.0, q[iv])
     dQ = dQ.at[iv].add(-p_hi * geo.blk_hi * az + p_lo * geo.blk_lo * az)
-    return dQ, e_in
+    return dQ, e_in, power
 
 
 def extensive(grid, geo, U):
     return U * (grid.volumes() * geo.phi)[None]
 
 
+def _to_next(a):
+    """``out[..., j+1] = a[..., j]`` (zero in the first column)."""
+    return jnp.concatenate([jnp.zeros_like(a[..., :1]), a[..., :-1]], axis=-1)
+
+
+def _to_prev(a):
+    """``out[..., j-1] = a[..., j]`` (zero in the last column)."""
+    return jnp.concatenate([a[..., 1:], jnp.zeros_like(a[..., :1])], axis=-1)
+
+
 def mix(grid, geo, Q, phi_mix=0.5):
     """Cell averages from extensive amounts `Q`, pooling small and covered cells (see the
-    module docstring). Returns ``(U, Q)`` with `Q` redistributed."""
+    module docstring). Returns ``(U, Q)`` with `Q` redistributed.
+
+    In an end cap's column a small cell is the fluid between the cap and the column's outer
+    face, so it is pooled axially, with the cell beyond that face (which has no body); in
+    the other columns, radially outwards."""
     vol = grid.volumes() * geo.phi
-    big = (geo.phi >= phi_mix).astype(jnp.int32)
+    cdir = geo.cap_dir[None, :]
+    small = geo.phi < phi_mix
+    to_hi = small & (cdir > 0)
+    to_lo = small & (cdir < 0)
+    moved = to_hi | to_lo
+    Qa = jnp.where(moved[None], 0.0, Q) + _to_next(jnp.where(to_hi[None], Q, 0.0))
+    Qa = Qa + _to_prev(jnp.where(to_lo[None], Q, 0.0))
+    Va = jnp.where(moved, 0.0, vol) + _to_next(jnp.where(to_hi, vol, 0.0))
+    Va = Va + _to_prev(jnp.where(to_lo, vol, 0.0))
+    big = ((geo.phi >= phi_mix) | (cdir != 0)).astype(jnp.int32)
     pool = (jnp.cumsum(big, axis=0) - big) == 0  # up to and including the first big cell
-    Qp = jnp.sum(jnp.where(pool[None], Q, 0.0), axis=1)
-    Vp = jnp.sum(jnp.where(pool, vol, 0.0), axis=0)
-    Up = Qp / Vp[None]
-    safe = jnp.where(vol > 0, vol, 1.0)
-    U = jnp.where(pool[None], Up[:, None, :], Q / safe[None])
+    Qp = jnp.sum(jnp.where(pool[None], Qa, 0.0), axis=1)
+    Vp = jnp.sum(jnp.where(pool, Va, 0.0), axis=0)
+    # a column the body closes completely has no fluid: its cells hold the domain's mean
+    # state, admissible and finite, which no open face ever sees
+    U_mean = jnp.sum(Q, axis=(1, 2)) / jnp.sum(vol)
+    Up = jnp.where(Vp[None] > 0, Qp / jnp.where(Vp > 0, Vp, 1.0)[None], U_mean[:, None])
+    safe = jnp.where(Va > 0, Va, 1.0)
+    U = jnp.where(pool[None], Up[:, None, :], Qa / safe[None])
+    U = jnp.where(to_hi[None], _to_prev(U), U)
+    U = jnp.where(to_lo[None], _to_next(U), U)
     return U, U * vol[None]

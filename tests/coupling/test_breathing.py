@@ -9,9 +9,22 @@ the mode does not radiate and its frequency is real. With ``P'(R) = rho omega^2 
 wall and the shell's ``m_s (omega_0^2 - omega^2) W = -P(R)`` (``m_s = rho_s t``, ``omega_0``
 the in-vacuo frequency measured from the same shell without water), the root is the
 analytical fluid-loaded frequency, compressibility included. The coupled run's frequency is
-measured from the zero crossings of the mid-length radial velocity. The analytical model is
-the periodic extension of the mode (neighbouring half-waves in antiphase), so differences
-come from the water beyond the caps.
+measured from the zero crossings of the mid-length radial velocity.
+
+The analytical model is the periodic extension of the mode (neighbouring half-waves in
+antiphase), whose pressure vanishes on the planes of the tube's ends. So the coupled set-up
+is that problem: the water spans exactly the tube's length, between two pressure-release
+planes (reservoir faces at the ambient pressure), with the ends held axially, and the tube
+starts from rest displaced in the mode (a velocity kick instead sends most of its energy away
+in the impulsive acoustic start). A finite tube in open water is a different problem: it
+breathes as a monopole; with its ends held and the same start its frequency came out at
+0.885 of this analytical value (measured, not tested). The previous version of this test,
+the finite free-ended tube kicked, passed at 1.008 only because the end-cap defect (a
+p A / 3 load on each cap, see tests/coupling/test_collapse_coupled.py) drove the tube
+axially with 100 times the kick's energy.
+
+Resolution: 2.5 mm cells, 16 across the tube's diameter (0.992 of the analytical value);
+at 5 mm cells, 8 across, the same set-up gives 0.948.
 """
 
 import jax
@@ -23,7 +36,7 @@ from scipy import optimize, special
 from jaximplode.cases import implosion_kind as IK
 from jaximplode.cases import shell_cases as SC
 from jaximplode.coupling.coupled import advance
-from jaximplode.shell.dynamics import PressureRamp, init_state, simulate
+from jaximplode.shell.dynamics import PressureRamp, init_state
 from jaximplode.shell.material import PlasticState
 
 from .helpers import implosion_case
@@ -40,10 +53,11 @@ SETS = (
     "tube.length=0.2",
     "mesh.n_theta=16",
     "mesh.n_z=17",
+    "ends.condition=held",
     "setup.kind=free-field",
     "setup.domain_radius=0.25",
     "setup.domain_half_length=0.35",
-    "grid.cell_size=0.005",
+    "grid.cell_size=0.0025",
     "grid.refined_length=0.05",
     "grid.ratio=1.06",
     "loading.trigger_overpressure=0.0",
@@ -97,23 +111,33 @@ def _analytical(omega0, m_s, R, Rc, L, rho=1000.0, c=1490.0):
 
 @pytest.fixture(scope="module")
 def breathing():
+    import equinox as eqx
+
+    from jaximplode.fluid import boundary as B
+
     case = implosion_case("experiment", *SETS)
     IK.validate(case)
     model = SC.build_model(case, contact=False)
     hist0 = PlasticState.zeros(model.X.shape[:2] + (4, model.zeta.shape[0]), model.X.dtype)
-    cs, st, sens = IK.build_coupled(case, "float64", model.X, hist0, 1.0e5)
-    # initial velocity in the first axial breathing mode, 0.05 m/s at mid-length
-    z = (cs.shell.X[..., 2] - cs.z0) / cs.shell.length
-    v0 = 0.05 * jnp.sin(jnp.pi * z)[..., None] * cs.added_mass.e_r * cs.shell.free
-    st = jax.tree_util.tree_map(lambda a: a, st)
-    import equinox as eqx
-
-    st = eqx.tree_at(lambda s: s.shell.v, st, v0)
-    # in vacuo: the same shell, pressure 1e5 outside and inside, same initial velocity
+    R, t, L, Ro = IK._shell_geometry(case)
+    # the shell displaced in the first axial breathing mode, 5 um at mid-length
+    th = jnp.arctan2(model.X[..., 1], model.X[..., 0])
+    e_r = jnp.stack([jnp.cos(th), jnp.sin(th), jnp.zeros_like(th)], axis=-1)
+    zz = (model.X[..., 2] - jnp.min(model.X[..., 2])) / L
+    x0 = model.X + 5e-6 * jnp.sin(jnp.pi * zz)[..., None] * e_r * model.free
+    # the water exactly over the tube's length (the grid's radial nodes as the case makes
+    # them, 2.5 mm cells along z), its end planes held at the ambient pressure
+    rn, _, za, zb = IK.fluid_nodes(case)
+    nodes = (rn, np.linspace(za, zb, int(round((zb - za) / 0.0025)) + 1), za, zb)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(IK, "_fluid_nodes", lambda c: nodes)
+        cs, st, sens = IK.build_coupled(case, "float64", x0, hist0, 1.0e5)
+    res = B.Reservoir(p_res=1.0e5)
+    cs = eqx.tree_at(lambda c: c.fluid.boundaries, cs, (cs.fluid.boundaries[0], (res, res)))
+    # in vacuo: the same shell, pressure 1e5 outside and inside, same start
     load = PressureRamp(1.0e5, 0.0, 1.0e5)
-    s0 = init_state(model, load, v0=v0, dt=1e-7)
+    s0 = init_state(model, load, x0=x0, dt=1e-7)
     dt_s = float(model.stable_dt(0.8))
-    sv, hv = simulate(model, s0, load, dt=dt_s, n_save=1, save_every=1, damping=0.0)
     return case, cs, st, sens, model, s0, load, dt_s
 
 
@@ -143,7 +167,8 @@ def test_breathing_frequency_matches_the_fluid_loaded_analytical_value(breathing
     vv = np.concatenate([h["v_mid"] for h in hs])
     w, n = _frequency(tt, vv)
     print(
-        f"\nbreathing (E = 1 GPa tube, R = {R * 1e3:.2f} mm, L = {L} m, open water): in vacuo "
+        f"\nbreathing (E = 1 GPa tube, R = {R * 1e3:.2f} mm, L = {L} m, between "
+        f"pressure-release planes): in vacuo "
         f"{w0:.0f} rad/s; water: analytical {w_an:.0f} rad/s, coupled {w:.0f} rad/s "
         f"({n} zero crossings), ratio {w / w_an:.4f}; added-mass ratio {(w0 / w_an) ** 2 - 1:.2f}"
     )

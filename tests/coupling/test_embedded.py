@@ -13,6 +13,7 @@ import numpy as np
 
 from jaximplode.coupling import embedded_geometry, mix
 from jaximplode.coupling.coupled import CoupledSolver
+from jaximplode.coupling.embedded import ColumnBody
 
 from .helpers import water_at, water_solver
 
@@ -124,3 +125,128 @@ def test_expanding_body_drives_rho_c_w():
             f"/ (rho c w (1 - ct/2R)) = {r_cyl:.4f}"
         )
         assert abs(r_cyl - 1.0) < 0.02
+
+
+# -- end caps as axially moving walls inside their columns ---------------------------------
+
+
+def _cylinder(fl, Rc, zc):
+    """The fluid's view of a cylinder of radius `Rc` (m) between caps at `zc` (m): every
+    column it spans filled, the caps' columns over their part (a cap on a face lies at the
+    start of the next column's gap)."""
+    zf = fl.grid.nodes[1]
+    zl, zr = zf[:-1], zf[1:]
+    zc = jnp.asarray(zc, zf.dtype)
+    j_lo = jnp.sum(zf[1:-1] < zc[0])
+    j_hi = jnp.sum(zf[1:-1] <= zc[1])
+    j = jnp.arange(zl.shape[0])
+    has = (j >= j_lo) & (j <= j_hi)
+    a = jnp.where(j == j_lo, zc[0], zl)
+    b = jnp.where(j == j_hi, zc[1], zr)
+    dz = zr - zl
+    return ColumnBody(
+        jnp.where(has, Rc, 0.0),
+        jnp.where(has, (a - zl) / dz, 0.0),
+        jnp.where(has, (zr - b) / dz, 0.0),
+    )
+
+
+def _advance_caps(fl, U, body, zc, t, dt):
+    """One step of the embedded fluid with the body `body(t)` whose caps are at `zc(t)`."""
+    b0, bh, b1 = body(t), body(t + 0.5 * dt), body(t + dt)
+    w = jnp.where((b0.R > 0) & (b1.R > 0), (b1.R - b0.R) / dt, 0.0)
+    w_cap = (zc(t + dt) - zc(t)) / dt
+    return CoupledSolver._advance_fluid(_Holder(fl), U, t, b0, b1, w, dt, w_cap, bh)
+
+
+def test_cap_geometry_is_the_cylinder_and_a_state_at_rest_stays_at_rest():
+    """Caps at arbitrary positions inside their columns: the excluded volume is the
+    cylinder's exactly, and a uniform state at rest around it stays at rest (the cap walls'
+    axial force balances the open and closed face fractions of their cells)."""
+    fl = water_solver(24, 40, 0.05, 0.1)
+    Rc, zc = 0.0213, (0.0311, 0.0687)
+    b = _cylinder(fl, Rc, zc)
+    geo = embedded_geometry(fl.grid, b)
+    excl = float(jnp.sum(fl.grid.volumes() * (1.0 - geo.phi)) * 2 * np.pi)
+    exact = np.pi * Rc**2 * (zc[1] - zc[0])
+    print(f"\nexcluded volume {excl:.6e} m^3, cylinder {exact:.6e} m^3")
+    assert abs(excl / exact - 1.0) < 1e-12
+    assert int(jnp.sum(geo.cap_dir != 0)) == 2
+    U, _ = mix(fl.grid, geo, water_at(fl, 2.0e6) * (fl.grid.volumes() * geo.phi)[None])
+    z = jnp.zeros(2)
+    step = jax.jit(lambda U: _advance_caps(fl, U, lambda t: b, lambda t: z, 0.0, 1e-7)[0])
+    for _ in range(50):
+        U = step(U)
+    q = fl.model.cons_to_prim(U)
+    act = np.asarray(geo.phi) > 0
+    du = float(np.max(np.abs(np.asarray(q[1:3]))[:, act]))
+    dp = float(np.max(np.abs(np.asarray(q[3])[act] - 2.0e6))) / 2.0e6
+    print(f"at rest around fractional caps, 50 steps: max |u| = {du:.2e} m/s, |dp|/p = {dp:.2e}")
+    assert du < 1e-9
+    assert dp < 1e-10
+
+
+def test_moving_caps_conserve_mass_and_energy_equals_wall_work():
+    """Both caps of a cylinder oscillate axially by +-1.6 cells at up to 25 m/s, crossing
+    column faces: mass is conserved to round-off and the fluid's energy changes by exactly
+    the work its walls did."""
+    fl = water_solver(20, 32, 0.04, 0.08)
+    vol = fl.grid.volumes()
+    Rc, dt, amp, per = 0.0137, 2e-7, 0.004, 1e-3
+    zc = lambda t: (
+        jnp.asarray([0.0203, 0.0598])
+        + amp * jnp.sin(2 * np.pi * t / per) * (jnp.asarray([1.0, -0.7]))
+    )
+    body = lambda t: _cylinder(fl, Rc, zc(t))
+    geo0 = embedded_geometry(fl.grid, body(0.0))
+    U, _ = mix(fl.grid, geo0, water_at(fl, 1.0e6) * (vol * geo0.phi)[None])
+
+    def total(U, t):
+        g = embedded_geometry(fl.grid, body(t))
+        return jnp.sum(U * (vol * g.phi)[None], axis=(1, 2))
+
+    step = jax.jit(lambda U, t: _advance_caps(fl, U, body, zc, t, dt))
+    m0 = total(U, 0.0)
+    W = 0.0
+    n = 1250  # a quarter period: the caps travel amp
+    for i in range(n):
+        U, _, _, (e_in, power) = step(U, i * dt)
+        W += float(dt * power) / fl.grid.angular_factor
+    m1 = total(U, n * dt)
+    dm = abs(float(m1[0] - m0[0])) / float(m0[0])
+    dE = float(m1[3] - m0[3])
+    print(
+        f"\nmoving caps, {n} steps: |dm|/m = {dm:.1e}, energy change {dE:.6e} J/rad, "
+        f"wall work {W:.6e} J/rad, relative mismatch {abs(dE - W) / abs(W):.1e}"
+    )
+    assert dm < 1e-12
+    assert abs(dE - W) < 1e-9 * abs(float(m0[3])) + 1e-8 * abs(W)
+    assert np.all(np.isfinite(np.asarray(fl.model.cons_to_prim(U))))
+
+
+def test_cap_driven_into_water_gives_rho_c_w():
+    """A body that fills the tube's section (R = the domain's radius, its columns closed)
+    with its high cap pushed along +z at w = 1 m/s is a piston: p - p0 = rho c w (plane
+    acoustic wave), within 2 %. (The cap stays in its column: a column the body closes
+    completely has nowhere to pool the fluid a crossing cap leaves behind; the crossings are
+    checked, with fluid all round the body, in the conservation test above.)"""
+    nr, nz = 4, 200
+    fl = water_solver(nr, nz, 0.01, 0.2)
+    R1 = float(fl.grid.nodes[0][-1])
+    w, dt, c = 1.0, 2e-7, 1490.0
+    zc = lambda t: jnp.asarray([0.0, 0.0503 + w * t])
+    body = lambda t: _cylinder(fl, R1, zc(t))
+    U = water_at(fl, 1.0e5)
+    geo = embedded_geometry(fl.grid, body(0.0))
+    U, _ = mix(fl.grid, geo, U * (fl.grid.volumes() * geo.phi)[None])
+    step = jax.jit(lambda U, t: _advance_caps(fl, U, body, zc, t, dt))
+    n = 400  # 80 us: the wave has run 0.12 m (not yet back from the far wall), the cap 80 um
+    for i in range(n):
+        U = step(U, i * dt)[0]
+    q = fl.model.cons_to_prim(U)
+    g = embedded_geometry(fl.grid, body(n * dt))
+    j = int(np.argmax(np.asarray(g.cap_dir)))
+    p = np.asarray(q[3, :, j + 3])
+    ratio = (float(np.mean(p)) - 1.0e5) / (1000.0 * c * w)
+    print(f"\ncap piston: (p - p0)/(rho c w) = {ratio:.4f} three cells ahead of the cap")
+    assert abs(ratio - 1.0) < 0.02
