@@ -32,10 +32,10 @@ each column, every cell inside or just cut by the body whose fluid fraction is b
 `phi_mix` is pooled with the first cell outward with ``phi >= phi_mix``; in a cap's column a
 small cell (the fluid between the cap and the column's outer face) is pooled axially with
 the cell beyond that face. The pool's extensive amounts are shared as one average state.
-Mass, momentum and energy are conserved exactly,
-cells that become covered hand their content to the pool, and the time step is that of full
-cells. Cells inside the body hold the pool state (a ghost value for the reconstruction, whose
-flux through closed faces is zero), mirrored about the wall velocity.
+Mass, momentum and energy are conserved exactly, cells that become covered hand their
+content to the pool, and the time step is that of full cells. Cells inside the body hold
+the pool state (a ghost value for the reconstruction, whose flux through closed faces is
+zero), mirrored about the wall velocity.
 """
 
 from __future__ import annotations
