@@ -42,18 +42,45 @@ def _body(nz, rng, rmax):
     return jnp.asarray(R)
 
 
-def test_uniform_state_at_rest_stays_at_rest_around_a_staircase_body():
-    fl = water_solver(24, 40, 0.05, 0.1)
-    R = _body(40, np.random.default_rng(0), 0.05)
-    geo = embedded_geometry(fl.grid, R)
-    U, _ = mix(fl.grid, geo, water_at(fl, 2.0e6) * (fl.grid.volumes() * geo.phi)[None])
-    step = jax.jit(lambda U: _advance(fl, U, R, R, 1e-7)[0])
-    for _ in range(50):
+def _at_rest_drift(fl, geo, step, p0, n=50):
+    """Max fluid speed (m/s) and relative pressure change after `n` steps from rest at `p0`."""
+    U, _ = mix(fl.grid, geo, water_at(fl, p0) * (fl.grid.volumes() * geo.phi)[None])
+    for _ in range(n):
         U = step(U)
     q = fl.model.cons_to_prim(U)
     act = np.asarray(geo.phi) > 0
     du = float(np.max(np.abs(np.asarray(q[1:3]))[:, act]))
-    dp = float(np.max(np.abs(np.asarray(q[3])[act] - 2.0e6))) / 2.0e6
+    dp = float(np.max(np.abs(np.asarray(q[3])[act] - p0))) / p0
+    return du, dp
+
+
+def _conservation(fl, body, step, dt, n, p0=1.0e6):
+    """``(|dm|/m, dE, W, E0, U)`` over `n` steps of `step(U, t)` with the body `body(t)`: the
+    relative mass change, the fluid's energy change, the work of its walls and its initial
+    energy (J/rad), and the final state."""
+    vol = fl.grid.volumes()
+
+    def total(U, t):
+        g = embedded_geometry(fl.grid, body(t))
+        return jnp.sum(U * (vol * g.phi)[None], axis=(1, 2))
+
+    geo0 = embedded_geometry(fl.grid, body(0.0))
+    U, _ = mix(fl.grid, geo0, water_at(fl, p0) * (vol * geo0.phi)[None])
+    m0 = total(U, 0.0)
+    W = 0.0
+    for i in range(n):
+        U, _, _, (_, power) = step(U, i * dt)
+        W += float(dt * power) / fl.grid.angular_factor
+    m1 = total(U, n * dt)
+    return abs(float(m1[0] - m0[0])) / float(m0[0]), float(m1[3] - m0[3]), W, float(m0[3]), U
+
+
+def test_uniform_state_at_rest_stays_at_rest_around_a_staircase_body():
+    fl = water_solver(24, 40, 0.05, 0.1)
+    R = _body(40, np.random.default_rng(0), 0.05)
+    geo = embedded_geometry(fl.grid, R)
+    step = jax.jit(lambda U: _advance(fl, U, R, R, 1e-7)[0])
+    du, dp = _at_rest_drift(fl, geo, step, 2.0e6)
     print(f"\nat rest around a staircase body, 50 steps: max |u| = {du:.2e} m/s, |dp|/p = {dp:.2e}")
     assert du < 1e-9
     assert dp < 1e-10  # round-off: the MG pressure of a 2 MPa state is ~1e-16 * rho c^2
@@ -65,36 +92,18 @@ def test_moving_body_conserves_mass_and_energy_equals_wall_work():
     Rb = np.zeros(32)
     Rb[8:24] = 0.012 + 0.004 * rng.uniform(size=16)
     Rb = jnp.asarray(Rb)
-    body = Rb > 0
-    geo0 = embedded_geometry(fl.grid, Rb)
-    vol = fl.grid.volumes()
-    U, _ = mix(fl.grid, geo0, water_at(fl, 1.0e6) * (vol * geo0.phi)[None])
     dt = 2e-7
     # the body breathes by +-40 % of a cell at up to 30 m/s: cells are uncovered and covered
-    radius = lambda t: jnp.where(body, Rb * (1.0 + 0.07 * jnp.sin(2 * np.pi * t / 8e-5)), 0.0)
-
-    def total(U, R):
-        g = embedded_geometry(fl.grid, R)
-        return jnp.sum(U * (vol * g.phi)[None], axis=(1, 2))
-
+    radius = lambda t: jnp.where(Rb > 0, Rb * (1.0 + 0.07 * jnp.sin(2 * np.pi * t / 8e-5)), 0.0)
     step = jax.jit(lambda U, t: _advance(fl, U, radius(t), radius(t + dt), dt, t))
-    m0 = total(U, radius(0.0))
-    W = 0.0
-    for i in range(400):
-        t = i * dt
-        U, p_bar, _, (e_in, power) = step(U, t)
-        W += float(dt * power) / fl.grid.angular_factor
-    m1 = total(U, radius(400 * dt))
-    dm = abs(float(m1[0] - m0[0])) / float(m0[0])
-    dE = float(m1[3] - m0[3])
+    dm, dE, W, E0, U = _conservation(fl, radius, step, dt, 400)
     print(
         f"\nmoving body, 400 steps: |dm|/m = {dm:.1e}, energy change {dE:.6e} J/rad, "
         f"wall work {W:.6e} J/rad, relative mismatch {abs(dE - W) / abs(W):.1e}"
     )
     assert dm < 1e-12
-    assert abs(dE - W) < 1e-9 * abs(float(m0[3])) + 1e-8 * abs(W)
-    q = fl.model.cons_to_prim(U)
-    assert np.all(np.isfinite(np.asarray(q)))
+    assert abs(dE - W) < 1e-9 * abs(E0) + 1e-8 * abs(W)
+    assert np.all(np.isfinite(np.asarray(fl.model.cons_to_prim(U))))
 
 
 def test_expanding_body_drives_rho_c_w():
@@ -172,15 +181,9 @@ def test_cap_geometry_is_the_cylinder_and_a_state_at_rest_stays_at_rest():
     print(f"\nexcluded volume {excl:.6e} m^3, cylinder {exact:.6e} m^3")
     assert abs(excl / exact - 1.0) < 1e-12
     assert int(jnp.sum(geo.cap_dir != 0)) == 2
-    U, _ = mix(fl.grid, geo, water_at(fl, 2.0e6) * (fl.grid.volumes() * geo.phi)[None])
     z = jnp.zeros(2)
     step = jax.jit(lambda U: _advance_caps(fl, U, lambda t: b, lambda t: z, 0.0, 1e-7)[0])
-    for _ in range(50):
-        U = step(U)
-    q = fl.model.cons_to_prim(U)
-    act = np.asarray(geo.phi) > 0
-    du = float(np.max(np.abs(np.asarray(q[1:3]))[:, act]))
-    dp = float(np.max(np.abs(np.asarray(q[3])[act] - 2.0e6))) / 2.0e6
+    du, dp = _at_rest_drift(fl, geo, step, 2.0e6)
     print(f"at rest around fractional caps, 50 steps: max |u| = {du:.2e} m/s, |dp|/p = {dp:.2e}")
     assert du < 1e-9
     assert dp < 1e-10
@@ -191,36 +194,21 @@ def test_moving_caps_conserve_mass_and_energy_equals_wall_work():
     column faces: mass is conserved to round-off and the fluid's energy changes by exactly
     the work its walls did."""
     fl = water_solver(20, 32, 0.04, 0.08)
-    vol = fl.grid.volumes()
     Rc, dt, amp, per = 0.0137, 2e-7, 0.004, 1e-3
     zc = lambda t: (
         jnp.asarray([0.0203, 0.0598])
         + amp * jnp.sin(2 * np.pi * t / per) * (jnp.asarray([1.0, -0.7]))
     )
     body = lambda t: _cylinder(fl, Rc, zc(t))
-    geo0 = embedded_geometry(fl.grid, body(0.0))
-    U, _ = mix(fl.grid, geo0, water_at(fl, 1.0e6) * (vol * geo0.phi)[None])
-
-    def total(U, t):
-        g = embedded_geometry(fl.grid, body(t))
-        return jnp.sum(U * (vol * g.phi)[None], axis=(1, 2))
-
     step = jax.jit(lambda U, t: _advance_caps(fl, U, body, zc, t, dt))
-    m0 = total(U, 0.0)
-    W = 0.0
     n = 1250  # a quarter period: the caps travel amp
-    for i in range(n):
-        U, _, _, (e_in, power) = step(U, i * dt)
-        W += float(dt * power) / fl.grid.angular_factor
-    m1 = total(U, n * dt)
-    dm = abs(float(m1[0] - m0[0])) / float(m0[0])
-    dE = float(m1[3] - m0[3])
+    dm, dE, W, E0, U = _conservation(fl, body, step, dt, n)
     print(
         f"\nmoving caps, {n} steps: |dm|/m = {dm:.1e}, energy change {dE:.6e} J/rad, "
         f"wall work {W:.6e} J/rad, relative mismatch {abs(dE - W) / abs(W):.1e}"
     )
     assert dm < 1e-12
-    assert abs(dE - W) < 1e-9 * abs(float(m0[3])) + 1e-8 * abs(W)
+    assert abs(dE - W) < 1e-9 * abs(E0) + 1e-8 * abs(W)
     assert np.all(np.isfinite(np.asarray(fl.model.cons_to_prim(U))))
 
 
