@@ -47,6 +47,7 @@ import numpy as np
 from .. import results as RC
 from ..errors import InputError, UnphysicalError
 from ..output import RunOutput
+from ..shell.enclosure import air_mass_change
 from . import shell_cases as SC
 from .fluid_kind import EOS_PARAMS, build_material
 from .registry import CaseKind, register_kind
@@ -247,6 +248,9 @@ def validate(case):
         raise InputError("calibration.slope_step", cal["slope_step"], "in (0, 0.2]")
     if not float(cal["tolerance"]) > 0:
         raise InputError("calibration.tolerance", cal["tolerance"], "> 0 (relative)")
+    mi = cal["max_iterations"]
+    if isinstance(mi, bool) or not isinstance(mi, int) or mi < 1:
+        raise InputError("calibration.max_iterations", mi, "an integer >= 1")
     pm = float(case["coupling"]["phi_mix"])
     if not 0 < pm <= 1:
         raise InputError("coupling.phi_mix", pm, "in (0, 1]")
@@ -690,8 +694,15 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         "final_time": float(time_[-1]),
         "steps": int(len(time_) - 1),
         "shell_substeps": int(cs.n_sub),
-        "air_mass_change": 0.0,
     }
+    # the enclosed air's mass at the snapshots: its density (fixed mass over the signed
+    # volume) against the region the wall really encloses (jaximplode.shell.enclosure)
+    if S:
+        v_gas = np.array([float(cs.shell.volume(jnp.asarray(x))) for x in X])
+        dm = air_mass_change(X, v_gas)
+        summary["air_mass_change"] = float(dm[int(np.argmax(np.abs(dm)))])
+    else:
+        summary["air_mass_change"] = float("nan")
     if onset is not None:
         summary["collapse_time"] = onset
     for i, n in enumerate(sensors.names):

@@ -88,6 +88,9 @@ from jaximplode.shell.dynamics import (
 from jaximplode.shell.dynamics import (
     step as step,
 )
+from jaximplode.shell.enclosure import (
+    air_mass_change as air_mass_change,
+)
 from jaximplode.shell.material import (
     AbstractShellMaterial as AbstractShellMaterial,
 )

@@ -22,12 +22,23 @@ from .helpers import implosion_case
         (("tube.thickness=-0.001",), "tube.thickness"),
         (("loading.trigger_time=0",), "loading.trigger_time"),
         (("numerics.cfl=1.5",), "numerics.cfl"),
+        (("run.t_end=0",), "run.t_end"),
+        (("loading.trigger_overpressure=-0.1",), "loading.trigger_overpressure"),
+        (("coupling.phi_mix=0",), "coupling.phi_mix"),
+        (("coupling.phi_mix=1.5",), "coupling.phi_mix"),
+        (("calibration.target_collapse_pressure=-1e6",), "calibration.target_collapse_pressure"),
+        (("calibration.slope_step=0",), "calibration.slope_step"),
+        (("calibration.slope_step=0.5",), "calibration.slope_step"),
+        (("calibration.tolerance=0",), "calibration.tolerance"),
+        (("calibration.max_iterations=0",), "calibration.max_iterations"),
+        (("calibration.max_iterations=2.5",), "calibration.max_iterations"),
     ],
 )
 def test_bad_implosion_case_names_the_field(sets, field):
-    case = implosion_case("experiment", *sets)
+    # a value of the wrong type is refused as the overrides are applied, a value out of its
+    # range by the case's validation; either way before anything is built
     with pytest.raises(InputError) as e:
-        IK.validate(case)
+        IK.validate(implosion_case("experiment", *sets))
     assert e.value.field == field, str(e.value)
 
 

@@ -7,7 +7,7 @@ work of the loading through the open end equals the change of the fluid's total 
 the shell's strain, plastic, kinetic and contact energy, the water's lobe-mode kinetic energy
 and the air's internal energy, to 3 % of the work exchanged; the volume the fluid gives up
 follows the shell's volume (the coupling's leakage) to 2 %; walls do not pass through each
-other.
+other; the air the wall encloses keeps its mass to 0.5 % (``summary["air_mass_change"]``).
 """
 
 import numpy as np
@@ -77,6 +77,17 @@ def test_coupling_leakage_and_contact(collapse):
     )
     assert leak < 0.02
     assert gap > 0.4 * t  # the walls' mid-surfaces stay about a thickness apart
+    _check_air_mass(out)
+
+
+def _check_air_mass(out):
+    """The must-show 0.5 %: the air's density (its fixed mass over the signed enclosed volume)
+    times the region the wall really encloses at each snapshot (jaximplode.shell.enclosure),
+    against the initial mass. It moves only if a wall passes through itself."""
+    dm = out.summary["air_mass_change"]
+    n = len(out.shell["time"])
+    print(f"\nenclosed air mass change {dm:.2e} (worst of {n} snapshots)")
+    assert abs(dm) < 0.005
 
 
 def _residual(out):
@@ -98,7 +109,11 @@ def test_energy_balance_closes_through_full_wall_contact():
     rebound (about 2 minutes). Before the fold-safe section normal and the fold-closure
     contact (jaximplode/shell/model.py), the folds' hinge nodes fed the shell 10^3-10^4 J
     here in a few steps."""
-    sets = tuple(s for s in SETS if not s.startswith("run.t_end")) + ("run.t_end=0.006",)
+    keep = ("run.t_end", "run.snapshots")
+    sets = tuple(s for s in SETS if not s.startswith(keep)) + (
+        "run.t_end=0.006",
+        "run.snapshots=24",
+    )
     case = implosion_case("experiment", *sets)
     out = IK.run(case, dtype="float64")
     res, scale = _residual(out)
@@ -112,6 +127,7 @@ def test_energy_balance_closes_through_full_wall_contact():
     assert float(np.max(E["contact"])) > 0  # the walls met
     assert float(E["shell_plastic"][-1]) < scale  # no energy from nowhere into the folds
     assert float(np.max(np.abs(res))) / scale < 0.03
+    _check_air_mass(out)
 
 
 @pytest.mark.xfail(
