@@ -570,6 +570,13 @@ def run(case, *, dtype="float32", progress=False, log=None) -> RunOutput:
 
     log = log or (lambda msg: print(msg, file=sys.stderr) if progress else None)
     t_wall = time.perf_counter()
+    if dtype not in ("float32", "float64"):
+        raise InputError("dtype", dtype, '"float32" or "float64"')
+    if dtype == "float64" and not jax.config.jax_enable_x64:
+        # JAX would silently truncate every array to float32
+        raise InputError(
+            "dtype", dtype, "float64 only with jax_enable_x64 set (the CLI's --dtype sets it)"
+        )
     validate(case)
     case = copy.deepcopy(case)
     info = {}

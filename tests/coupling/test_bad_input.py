@@ -50,3 +50,15 @@ def test_all_builtin_implosion_cases_validate():
     assert len([n for n in names if n[:3] in ("Al_", "Ti_")]) == 8
     for n in names:
         IK.validate(implosion_case(n))
+
+
+def test_float64_without_x64_is_refused_not_truncated():
+    import jax
+
+    case = implosion_case("experiment")
+    with jax.enable_x64(False), pytest.raises(InputError) as e:
+        IK.run(case, dtype="float64")
+    assert e.value.field == "dtype", str(e.value)
+    with pytest.raises(InputError) as e:
+        IK.run(case, dtype="float16")
+    assert e.value.field == "dtype", str(e.value)
