@@ -46,7 +46,8 @@ def ledger(time, E, T):
     keys = ("shell_strain", "shell_plastic", "shell_kinetic", "contact", "fluid_kinetic_lobes")
     shell = sum(E[k] for k in keys)
     air = E["air_internal"] - E["air_internal"][0]
-    res = (T["energy"] - T["energy"][0]) + (shell - shell[0]) + air - E["external_work"]
+    conf = E.get("confinement", np.zeros_like(air))  # an elastic confinement's wall + swell
+    res = (T["energy"] - T["energy"][0]) + (shell - shell[0]) + air + conf - E["external_work"]
     print(" t (ms)  W_load  dE_fluid  strain  plastic  kinetic contact  lobes    air   resid")
     for i in np.linspace(0, len(time) - 1, 40).astype(int):
         print(
@@ -58,7 +59,7 @@ def ledger(time, E, T):
     # the residual's two sides: the fluid's own balance (loading work = fluid energy change +
     # work on the shell) and the shell's (work received = its energies + the air's)
     Wfs = E["fluid_work_on_shell"]
-    side_f = E["external_work"] - (T["energy"] - T["energy"][0]) - Wfs
+    side_f = E["external_work"] - (T["energy"] - T["energy"][0]) - Wfs - conf
     side_s = Wfs - ((shell - shell[0]) + air)
     # and the shell side's two parts: the shell's own integrator (the work of its loads,
     # impedance and gas, against its mechanical energies) and the exchange (the fluid's

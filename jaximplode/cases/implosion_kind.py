@@ -18,7 +18,10 @@ closed at one end (the CASES.md experiment and parametric study). Host side only
    Hydrostatic gravity is neglected (a 1.27 m water column is 12 kPa, 0.3 % of 3.6 MPa).
 
 **Set-ups.** ``semi-confined``: the fluid fills the confinement tube (inner radius =
-``setup.confinement_inner_diameter / 2``, rigid wall, rigid closed base at z = 0) and its
+``setup.confinement_inner_diameter / 2``, rigid closed base at z = 0; its wall rigid, or
+with ``setup.confinement_wall = "elastic"`` a thick elastic tube of
+``setup.confinement_{thickness, E, nu, rho}``, by default the experiment's Al 6061-T6 of
+25.4 mm, :mod:`jaximplode.coupling.confinement`) and its
 open top at ``z = setup.confinement_length`` is a reservoir held at the loading pressure
 (``setup.open_end = "reservoir"``, pressure-release reflection) or a non-reflecting face
 (``"nonreflecting"``). ``free-field``: a cylinder of water of radius ``setup.domain_radius``
@@ -64,6 +67,11 @@ IMPLOSION_DEFAULTS: dict = {
         "confinement_length": 1.27,
         "mid_height": 0.305,
         "open_end": "reservoir",
+        "confinement_wall": "rigid",
+        "confinement_thickness": 0.0254,
+        "confinement_E": 68.9e9,
+        "confinement_nu": 0.33,
+        "confinement_rho": 2700.0,
         "domain_radius": 0.3,
         "domain_half_length": 0.45,
     },
@@ -190,6 +198,10 @@ def validate(case):
         raise InputError("setup.kind", st["kind"], '"semi-confined" or "free-field"')
     if st["open_end"] not in ("reservoir", "nonreflecting"):
         raise InputError("setup.open_end", st["open_end"], '"reservoir" or "nonreflecting"')
+    if st["confinement_wall"] not in ("rigid", "elastic"):
+        raise InputError("setup.confinement_wall", st["confinement_wall"], '"rigid" or "elastic"')
+    if st["kind"] == "semi-confined" and st["confinement_wall"] == "elastic":
+        _confinement(case)
     R, t, L, Ro = _shell_geometry(case)
     if float(case["grid"]["cell_size"]) < 0:
         raise InputError("grid.cell_size", case["grid"]["cell_size"], "> 0 m, or 0 for auto")
@@ -446,6 +458,7 @@ def build_coupled(
         jnp.asarray(float(cp["shell_safety"]), dt_),
         n_sub=n_sub,
         phi_mix=float(cp["phi_mix"]),
+        confinement=_confinement(case, dt_),
     )
     rho_w = _water_density_at(water, p_hold)
     q = jnp.stack(
@@ -464,6 +477,27 @@ def build_coupled(
     names = tuple(sensor_table(case))
     pos = jnp.asarray([sensor_table(case)[n] for n in names], dt_)
     return cs, state, Sensors(pos, names)
+
+
+def _confinement(case, dtype=None):
+    """The elastic confinement of a semi-confined case (None if its wall is rigid)."""
+    import equinox as eqx
+
+    from ..coupling.confinement import ElasticConfinement
+
+    st = case["setup"]
+    if st["kind"] != "semi-confined" or st["confinement_wall"] != "elastic":
+        return None
+    conf = ElasticConfinement.tube(
+        0.5 * float(st["confinement_inner_diameter"]),
+        float(st["confinement_thickness"]),
+        float(st["confinement_E"]),
+        float(st["confinement_nu"]),
+        float(st["confinement_rho"]),
+    )
+    if dtype is None:
+        return conf
+    return jax.tree.map(lambda v: jnp.asarray(v, dtype) if eqx.is_inexact_array(v) else v, conf)
 
 
 def _water_density_at(water, p):
@@ -655,12 +689,20 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         "shell_plastic": H["shell_plastic"],
         "shell_kinetic": H["shell_kinetic"],
         "contact": H["contact"],
-        "external_work": H["boundary_work"],
+        # the loading's work through the open end (the domain's faces, less what left
+        # through an elastic confinement's face) and the vessel's on the confinement
+        "external_work": H["boundary_work"] + H["confinement_flux"] + H["vessel_work"],
         "fluid_work_on_shell": H["fluid_work_on_shell"],
         "air_internal": H["air_energy"],
     }
+    if cs.confinement is not None:
+        # the wall's kinetic + strain energy and that of the water in its swell
+        energy["confinement"] = (
+            H["confinement_wall"] + H["confinement_flux"] - H["confinement_work"]
+        )
     totals = {
         "mass_water": H["fluid_mass"],
+        "mass_water_in_swell": H["confinement_mass"],
         "energy": H["fluid_energy"],
         "air_volume": H["air_volume"],
         "air_pressure": H["air_pressure"],
@@ -719,7 +761,10 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         summary[f"peak_time_{n}"] = float(time_[j])
         summary[f"min_pressure_{n}"] = float(np.min(p))
     m0 = float(H["fluid_mass"][0])
-    summary["mass_change_water"] = float((H["fluid_mass"][-1] - m0) / m0)
+    m1 = float(H["fluid_mass"][-1] + H["confinement_mass"][-1])
+    summary["mass_change_water"] = float((m1 - m0) / m0)
+    if cs.confinement is not None:
+        summary["confinement_max_displacement"] = float(np.max(H["confinement_max_xi"]))
     # leakage: the volume the fluid grid gives up vs the change of the shell's outer volume
     dv_fluid = H["excluded_volume"] - H["excluded_volume"][0]
     dv_shell = H["air_volume"] - H["air_volume"][0]

@@ -41,6 +41,7 @@ from ..fluid.solver import FluidSolver, FluidState
 from ..shell.dynamics import ShellState, _forces, kinetic_energy
 from ..shell.model import ShellModel
 from .added_mass import AddedMass
+from .confinement import ElasticConfinement
 from .embedded import (
     EmbeddedGeometry,
     as_body,
@@ -223,7 +224,15 @@ class StationLoad(eqx.Module):
 
 class CoupledState(eqx.Module):
     """The carry: fluid (cell averages), shell, the column radii ``R`` (m) and wall
-    velocities ``w`` (m/s), and the work the fluid did on the shell ``W_fs`` (J)."""
+    velocities ``w`` (m/s), the work the fluid did on the shell ``W_fs`` (J) and the energy
+    that came in through the domain's faces ``W_bd`` (J).
+
+    The elastic confinement (:class:`ElasticConfinement`; zeros for a rigid one): its
+    rings' displacement `conf_xi` (m), velocity `conf_v` (m/s) and face pressure `conf_p`
+    (Pa, the last step's), each ``(n_z,)``; and, through its face, the energy `conf_flux`
+    (J) and water mass `conf_mass` (kg) that left the grid, the work of the face pressure
+    on the wall `conf_work` (J) and that of the vessel's pressure outside `vessel_work` (J).
+    """
 
     fluid: FluidState
     shell: ShellState
@@ -231,6 +240,13 @@ class CoupledState(eqx.Module):
     w: jax.Array
     W_fs: jax.Array
     W_bd: jax.Array
+    conf_xi: jax.Array
+    conf_v: jax.Array
+    conf_p: jax.Array
+    conf_flux: jax.Array
+    conf_mass: jax.Array
+    conf_work: jax.Array
+    vessel_work: jax.Array
 
 
 class CoupledSolver(eqx.Module):
@@ -240,7 +256,9 @@ class CoupledSolver(eqx.Module):
     `shell` a :class:`ShellModel` whose axis is the fluid's axis and whose low end ring sits
     at ``z = z0`` (m); `W_col`, `W_row` from :func:`column_maps`; `added_mass` an
     :class:`AddedMass`; `n_sub` shell sub-steps per fluid step (static); `shell_safety`
-    the shell's stable-step safety factor; `phi_mix` the mixing threshold (static).
+    the shell's stable-step safety factor; `phi_mix` the mixing threshold (static);
+    `confinement` an :class:`ElasticConfinement` for the fluid's outer radial face (a wall
+    whose normal velocity the fluid's boundary takes each step), or None for a rigid wall.
     """
 
     fluid: FluidSolver
@@ -252,6 +270,7 @@ class CoupledSolver(eqx.Module):
     shell_safety: jax.Array
     n_sub: int = eqx.field(static=True, default=2)
     phi_mix: float = eqx.field(static=True, default=0.5)
+    confinement: ElasticConfinement | None = None
 
     # -- geometry ----------------------------------------------------------------------
     def radii(self, x):
@@ -277,7 +296,9 @@ class CoupledSolver(eqx.Module):
         fs = self.fluid.init(U, t0)
         shell_state = eqx.tree_at(lambda s: s.t, shell_state, jnp.asarray(t0, U0.dtype))
         z = jnp.zeros((), U0.dtype)
-        return CoupledState(fs, shell_state, R, jnp.zeros_like(R), z, z)
+        zc = jnp.zeros(self.fluid.grid.shape[1], U0.dtype)
+        p_face = self.fluid.model.cons_to_prim(U)[self.fluid.model.i_E][-1]
+        return CoupledState(fs, shell_state, R, jnp.zeros_like(R), z, z, zc, zc, p_face, z, z, z, z)
 
     def wall_pressures(self, U, R, w):
         """Wall-Riemann pressure of each column's cut cell (Pa), and at the shell's rows."""
@@ -339,12 +360,14 @@ class CoupledSolver(eqx.Module):
         Z_col = jnp.zeros_like(p_col) if Z_col is None else Z_col
         return StationLoad(P, p_cap, p_mean, self.W_col, dz, p_col, Z_col)
 
-    def _advance_fluid(self, U, t, b0, b1, w, dt, w_cap=(0.0, 0.0), bh=None):
+    def _advance_fluid(self, U, t, b0, b1, w, dt, w_cap=(0.0, 0.0), bh=None, outer=False):
         """SSP-RK3 on the extensive amounts with the geometry at the stage times (bodies
         `b0`, `b1` and `bh` at the step's start, end and middle, by default the mean of the
         two). Returns the new cell averages, the stage-weighted wall pressure of each column
         (Pa), the new geometry and ``(boundary inflow power, wall power)`` (W), the rates by
-        which the step changes the fluid's total energy."""
+        which the step changes the fluid's total energy; with `outer`, also the
+        stage-weighted fluxes through the outer radial face ``(n_var, n_z)`` (per second,
+        per radian, outward)."""
         F, grid = self.fluid, self.fluid.grid
         m = F.model
         b0, b1 = as_body(b0), as_body(b1)
@@ -352,12 +375,13 @@ class CoupledSolver(eqx.Module):
             bh = jax.tree.map(lambda a, b: 0.5 * (a + b), b0, b1)
         g0, g1, gh = self.geometry(b0), self.geometry(b1), self.geometry(bh)
         Q0 = U * (grid.volumes() * g0.phi)[None]
-        e_in, pw_in = [], []
+        e_in, pw_in, f_out = [], [], []
 
         def L(V, g, tt):
-            dQ, e, pw = embedded_rhs(F, V, tt, g, w, w_cap)
+            dQ, e, pw, fo = embedded_rhs(F, V, tt, g, w, w_cap, outer=True)
             e_in.append(e)
             pw_in.append(pw)
+            f_out.append(fo)
             return dQ
 
         def p_wall(V, g):
@@ -376,6 +400,9 @@ class CoupledSolver(eqx.Module):
         power = (pw_in[0] + pw_in[1] + 4.0 * pw_in[2]) / 6.0
         e_bar = (e_in[0] + e_in[1] + 4.0 * e_in[2]) / 6.0
         af = grid.angular_factor
+        if outer:
+            fo = (f_out[0] + f_out[1] + 4.0 * f_out[2]) / 6.0
+            return Un, p_bar, g1, (af * e_bar, af * power), fo
         return Un, p_bar, g1, (af * e_bar, af * power)
 
     def step(self, st: CoupledState, t1) -> CoupledState:
@@ -394,8 +421,28 @@ class CoupledSolver(eqx.Module):
         sh = self._advance_shell(st.shell, J, Z, dt)
         R1 = self.radii(sh.x)
         w = jnp.where(dt > 0, (R1 - R0) / safe_dt, 0.0)
-        Un, _, g1, (e_bar, p_wall_power) = self._advance_fluid(U, t, R0, R1, w, dt)
+        # the elastic confinement first, under its face pressure of the last step; the
+        # fluid then sees its new velocity on the outer face
+        cs, xi1, v1 = self, st.conf_xi, st.conf_v
+        if self.confinement is not None:
+            p_out = self.fluid.boundaries[1][1].pressure_at(t)
+            xi1, v1 = self.confinement.advance(st.conf_xi, st.conf_v, st.conf_p, p_out, dt)
+            # the outer face's Wall takes the rings' velocity as is (no dtype conversion)
+            cs = eqx.tree_at(lambda c: c.fluid.boundaries[0][1].velocity, self, v1)
+        Un, _, g1, (e_bar, p_wall_power), fo = cs._advance_fluid(U, t, R0, R1, w, dt, outer=True)
         dW = dt * p_wall_power
+        m = self.fluid.model
+        a_out = self.fluid.grid.face_areas(0)[-1]
+        af = self.fluid.grid.angular_factor
+        f_mass = jnp.sum(fo[: m.nm], axis=0)
+        p_face = jnp.where(a_out > 0, (fo[m.i_mom] - f_mass * v1) / a_out, st.conf_p)
+        if self.confinement is None:
+            p_face, d_flux, d_mass, d_work, d_ves = st.conf_p, 0.0, 0.0, 0.0, 0.0
+        else:
+            d_flux = dt * af * jnp.sum(fo[m.i_E])
+            d_mass = dt * af * jnp.sum(f_mass)
+            d_work = dt * af * jnp.sum(p_face * v1 * a_out)
+            d_ves = -dt * af * jnp.sum(p_out * v1 * a_out)
         code, cell = self._check(Un, g1, sh)
         fail = active & (code != RC.OK)
         ok = active & ~fail
@@ -416,7 +463,22 @@ class CoupledSolver(eqx.Module):
             w=keep(w, st.w),
             W_fs=keep(st.W_fs - dW, st.W_fs),
             W_bd=keep(st.W_bd + dt * e_bar, st.W_bd),
+            conf_xi=keep(xi1, st.conf_xi),
+            conf_v=keep(v1, st.conf_v),
+            conf_p=keep(p_face, st.conf_p),
+            conf_flux=keep(st.conf_flux + d_flux, st.conf_flux),
+            conf_mass=keep(st.conf_mass + d_mass, st.conf_mass),
+            conf_work=keep(st.conf_work + d_work, st.conf_work),
+            vessel_work=keep(st.vessel_work + d_ves, st.vessel_work),
         )
+
+    def _wall_energy(self, st):
+        """Kinetic + strain energy (J) of the elastic confinement (0 if rigid)."""
+        if self.confinement is None:
+            return jnp.zeros((), st.W_bd.dtype)
+        g = self.fluid.grid
+        e = self.confinement.energy(st.conf_xi, st.conf_v)
+        return g.angular_factor * jnp.sum(e * g.face_areas(0)[-1])
 
     def _check(self, Un, geo, sh):
         m = self.fluid.model
@@ -464,6 +526,12 @@ class CoupledSolver(eqx.Module):
             "shell_radiation_work": sh.Wd,
             "fluid_work_on_shell": st.W_fs,
             "boundary_work": st.W_bd,
+            "confinement_flux": st.conf_flux,
+            "confinement_mass": st.conf_mass,
+            "confinement_work": st.conf_work,
+            "vessel_work": st.vessel_work,
+            "confinement_wall": self._wall_energy(st),
+            "confinement_max_xi": jnp.max(jnp.abs(st.conf_xi)),
             "air_volume": sh.V,
             "air_pressure": shell.gas_pressure_at(sh.V),
             "air_energy": shell.gas_energy(sh.V),

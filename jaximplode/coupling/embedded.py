@@ -190,10 +190,11 @@ def cap_velocity(geo: EmbeddedGeometry, w_cap):
     return jnp.where(geo.cap_dir > 0, w_cap[1], jnp.where(geo.cap_dir < 0, w_cap[0], 0.0))
 
 
-def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w, w_cap=(0.0, 0.0)):
+def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w, w_cap=(0.0, 0.0), outer=False):
     """``(dQ/dt, e_in, power)``: the rate of the extensive amounts (per radian) of the fluid
     outside the body, shape of `U`, the energy inflow through the domain's faces and the
-    power the moving walls put into the fluid (both W per radian).
+    power the moving walls put into the fluid (both W per radian). With `outer`, also the
+    fluxes through the domain's outer radial face ``(n_var, n_z)`` (per radian, outward).
 
     `solver` is a 2D axisymmetric :class:`~jaximplode.fluid.solver.FluidSolver`; `w` the
     radial wall velocity of each column (m/s, along +r); `w_cap` the axial velocities of the
@@ -219,6 +220,8 @@ def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w, w_cap=(0.0, 0.0)):
         qL, qR = solver._positivity_fallback(qL, qR, qp, ax, n)
         F, _ = solver.riemann(model, qL, qR, a)
         AF = (grid.face_areas(a) * aps[a])[None] * F
+        if a == 0:
+            F_outer = lax.index_in_dim(AF, n, axis=ax, keepdims=False)
         e_in = e_in + jnp.sum(
             lax.index_in_dim(AF[model.i_E], 0, axis=a, keepdims=False)
             - lax.index_in_dim(AF[model.i_E], n, axis=a, keepdims=False)
@@ -248,6 +251,8 @@ def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w, w_cap=(0.0, 0.0)):
     p_hi = wall_pressure(model, q, 0.0, -q[iv])
     p_lo = wall_pressure(model, q, 0.0, q[iv])
     dQ = dQ.at[iv].add(-p_hi * geo.blk_hi * az + p_lo * geo.blk_lo * az)
+    if outer:
+        return dQ, e_in, power, F_outer
     return dQ, e_in, power
 
 

@@ -32,6 +32,13 @@ from .helpers import implosion_case
         (("calibration.tolerance=0",), "calibration.tolerance"),
         (("calibration.max_iterations=0",), "calibration.max_iterations"),
         (("calibration.max_iterations=2.5",), "calibration.max_iterations"),
+        (("setup.confinement_wall=glass",), "setup.confinement_wall"),
+        (
+            ("setup.confinement_wall=elastic", "setup.confinement_thickness=0"),
+            "setup.confinement_thickness",
+        ),
+        (("setup.confinement_wall=elastic", "setup.confinement_nu=0.5"), "setup.confinement_nu"),
+        (("setup.confinement_wall=elastic", "setup.confinement_E=-1"), "setup.confinement_E"),
     ],
 )
 def test_bad_implosion_case_names_the_field(sets, field):

@@ -98,6 +98,7 @@ def _residual(out):
         (T["energy"] - T["energy"][0])
         + (shell - shell[0])
         + (E["air_internal"] - E["air_internal"][0])
+        + E.get("confinement", 0.0)
         - E["external_work"]
     )
     return res, float(np.max(np.abs(E["external_work"])))
@@ -128,6 +129,26 @@ def test_energy_balance_closes_through_full_wall_contact():
     assert float(E["shell_plastic"][-1]) < scale  # no energy from nowhere into the folds
     assert float(np.max(np.abs(res))) / scale < 0.03
     _check_air_mass(out)
+
+
+@pytest.mark.slow
+def test_energy_balance_closes_with_the_elastic_confinement():
+    """The CI collapse with the confinement's wall elastic (the experiment's 25.4 mm Al
+    tube): its rings' kinetic and strain energy and the water in their swell join the
+    ledger, and the vessel's pressure on the outside does work (about 100 s)."""
+    case = implosion_case("experiment", *SETS, "setup.confinement_wall=elastic")
+    out = IK.run(case, dtype="float64")
+    res, scale = _residual(out)
+    E, s = out.energy, out.summary
+    print(
+        f"\nelastic confinement: loading work {scale:.2f} J, max residual "
+        f"{np.max(np.abs(res)):.3f} J = {np.max(np.abs(res)) / scale:.2e}; confinement energy "
+        f"max {np.max(np.abs(E['confinement'])):.3f} J; bore displacement max "
+        f"{s['confinement_max_displacement'] * 1e6:.2f} um"
+    )
+    assert out.status == "done"
+    assert float(np.max(np.abs(E["confinement"]))) > 0
+    assert float(np.max(np.abs(res))) / scale < 0.03
 
 
 @pytest.mark.xfail(
