@@ -1,0 +1,60 @@
+"""The `Al_150_2` shell alone crushed in vacuum (the set-up of
+tests/shell/test_collapse.py::test_plastic_short_tube_collapse_closes_its_energy_balance):
+its length, the caps' axial speed and the section's lobe count over time, for a chosen mesh
+and cap mass. It shows how much of a short tube's shortening is the shell's own response
+to the caps' dead load, and whether the final lobe count is mesh-converged. JSON lines on
+stdout (float64).
+
+    python benchmarks/short_tube_crush.py [--mesh 32 17] [--cap-mass 0] [--load 1.1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import jax
+import numpy as np
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--mesh", type=int, nargs=2, default=[32, 17], help="n_theta n_z")
+    ap.add_argument("--cap-mass", type=float, default=0.0, help="kg per cap")
+    ap.add_argument("--load", type=float, default=1.1, help="times the 25 MPa collapse")
+    ap.add_argument("--t-end", type=float, default=2.2e-4, help="s")
+    args = ap.parse_args()
+    jax.config.update("jax_enable_x64", True)
+    from jaximplode.cases import implosion_kind as IK
+    from jaximplode.cases import shell_cases as SC
+    from jaximplode.config import load_case
+    from jaximplode.shell import PressureRamp, init_state, lobe_count, simulate
+
+    case = load_case("Al_150_2")
+    IK.validate(case)
+    case["solver"]["dtype"] = "float64"
+    case["mesh"]["n_theta"], case["mesh"]["n_z"] = args.mesh
+    case["ends"]["cap_mass"] = args.cap_mass
+    m = SC.build_model(case, contact=True)
+    load = PressureRamp(p0=float(m.gas_pressure) + args.load * 25e6)
+    dt = float(m.stable_dt(0.8))
+    s = init_state(m, load, dt=dt)
+    L0 = float(np.mean(s.x[:, -1, 2]) - np.mean(s.x[:, 0, 2]))
+    every, n_save = int(np.ceil(2e-5 / dt / 10)), 10
+    while float(s.t) < args.t_end:
+        s, h = simulate(m, s, load, dt=dt, n_save=n_save, save_every=every)
+        row = {
+            "t_s": float(s.t),
+            "length_ratio": (float(np.mean(s.x[:, -1, 2]) - np.mean(s.x[:, 0, 2]))) / L0,
+            "cap_speed_m_s": float(np.mean(s.v[:, -1, 2])),
+            "lobes": int(lobe_count(m, s.x)),
+            "r_min_m": float(h["r_min"][-1]),
+            "plastic_work_J": float(h["Wp"][-1]),
+            "mesh": args.mesh,
+            "cap_mass_kg": args.cap_mass,
+        }
+        print(json.dumps(row), flush=True)
+
+
+if __name__ == "__main__":
+    main()
