@@ -378,11 +378,12 @@ class CoupledSolver(eqx.Module):
         e_in, pw_in, f_out = [], [], []
 
         def L(V, g, tt):
-            dQ, e, pw, fo = embedded_rhs(F, V, tt, g, w, w_cap, outer=True)
-            e_in.append(e)
-            pw_in.append(pw)
-            f_out.append(fo)
-            return dQ
+            r = embedded_rhs(F, V, tt, g, w, w_cap, outer=outer)
+            e_in.append(r[1])
+            pw_in.append(r[2])
+            if outer:
+                f_out.append(r[3])
+            return r[0]
 
         def p_wall(V, g):
             qc = cut_state(m.cons_to_prim(V), g)
@@ -423,26 +424,29 @@ class CoupledSolver(eqx.Module):
         w = jnp.where(dt > 0, (R1 - R0) / safe_dt, 0.0)
         # the elastic confinement first, under its face pressure of the last step; the
         # fluid then sees its new velocity on the outer face
-        cs, xi1, v1 = self, st.conf_xi, st.conf_v
-        if self.confinement is not None:
+        xi1, v1 = st.conf_xi, st.conf_v
+        if self.confinement is None:
+            # the rigid wall's step is the plain one, with no outer-face fluxes to carry
+            Un, _, g1, (e_bar, p_wall_power) = self._advance_fluid(U, t, R0, R1, w, dt)
+            p_face, d_flux, d_mass, d_work, d_ves = st.conf_p, 0.0, 0.0, 0.0, 0.0
+        else:
             p_out = self.fluid.boundaries[1][1].pressure_at(t)
             xi1, v1 = self.confinement.advance(st.conf_xi, st.conf_v, st.conf_p, p_out, dt)
             # the outer face's Wall takes the rings' velocity as is (no dtype conversion)
             cs = eqx.tree_at(lambda c: c.fluid.boundaries[0][1].velocity, self, v1)
-        Un, _, g1, (e_bar, p_wall_power), fo = cs._advance_fluid(U, t, R0, R1, w, dt, outer=True)
-        dW = dt * p_wall_power
-        m = self.fluid.model
-        a_out = self.fluid.grid.face_areas(0)[-1]
-        af = self.fluid.grid.angular_factor
-        f_mass = jnp.sum(fo[: m.nm], axis=0)
-        p_face = jnp.where(a_out > 0, (fo[m.i_mom] - f_mass * v1) / a_out, st.conf_p)
-        if self.confinement is None:
-            p_face, d_flux, d_mass, d_work, d_ves = st.conf_p, 0.0, 0.0, 0.0, 0.0
-        else:
+            Un, _, g1, (e_bar, p_wall_power), fo = cs._advance_fluid(
+                U, t, R0, R1, w, dt, outer=True
+            )
+            m = self.fluid.model
+            a_out = self.fluid.grid.face_areas(0)[-1]
+            af = self.fluid.grid.angular_factor
+            f_mass = jnp.sum(fo[: m.nm], axis=0)
+            p_face = jnp.where(a_out > 0, (fo[m.i_mom] - f_mass * v1) / a_out, st.conf_p)
             d_flux = dt * af * jnp.sum(fo[m.i_E])
             d_mass = dt * af * jnp.sum(f_mass)
             d_work = dt * af * jnp.sum(p_face * v1 * a_out)
             d_ves = -dt * af * jnp.sum(p_out * v1 * a_out)
+        dW = dt * p_wall_power
         code, cell = self._check(Un, g1, sh)
         fail = active & (code != RC.OK)
         ok = active & ~fail

@@ -31,10 +31,11 @@ def test_lame_compliance_tends_to_the_thin_wall_hoop_formula():
         ElasticConfinement.tube(A, -0.01, E, NU, RHO)
 
 
-def _pulse_speed(elastic, t1=1.5e-3, t2=3.5e-3):
-    """Speed (m/s) of a pressure pulse launched from the closed end of a water-filled tube
-    (10 x 400 cells, 8 m long), from its peak's positions at two times; the water's density
-    and sound speed, the confinement and its largest bore displacement (m)."""
+def _pulse_speeds(t1=1.75e-3):
+    """Speeds (m/s) of a pressure pulse launched from the closed end of a water-filled tube
+    (10 x 400 cells, 8 m long), rigid and elastic, from its peak's positions at `t1` and
+    `2 t1`; the water's density and sound speed, the confinement and its largest bore
+    displacement (m). One compiled scan serves both walls and both halves."""
     water = build_material("water", IMPLOSION_DEFAULTS["water"])
     model = FluidModel((water,), ("water",), 2)
     nr, nz, L = 10, 400, 8.0
@@ -57,22 +58,26 @@ def _pulse_speed(elastic, t1=1.5e-3, t2=3.5e-3):
     bcs = ((B.Axis(), B.Wall(velocity=jnp.zeros(nz))), (B.Wall(), B.Wall()))
     solver = FluidSolver(model, grid, bcs, dt_fixed=dt)
     conf = ElasticConfinement.tube(A, H, E, NU, RHO)
+    n = int(round(t1 / dt))
 
     @jax.jit
-    def step(carry, _):
-        st, xi, v = carry
-        if elastic:
+    def advance(carry, elastic):
+        def step(c, _):
+            st, xi, v = c
             qq = model.cons_to_prim(st.U)[:, -1, :]
             # the wall's normal into the water is -r
             p_face = wall_pressure(model, qq, -v, -qq[model.i_mom])
-            xi, v = conf.advance(xi, v, p_face, p0, dt)
-        s = eqx.tree_at(lambda f: f.boundaries[0][1].velocity, solver, v)
-        return (s.step(st, 1.0), xi, v), None
+            xi1, v1 = conf.advance(xi, v, p_face, p0, dt)
+            xi, v = elastic * xi1, elastic * v1  # a rigid wall stays at rest
+            s = eqx.tree_at(lambda f: f.boundaries[0][1].velocity, solver, v)
+            return (s.step(st, 1.0), xi, v), None
+
+        return jax.lax.scan(step, carry, None, length=n)[0]
 
     rc = np.asarray(grid.centres(0))
     w_r = rc / rc.sum()  # section-area weights
 
-    def centroid(st):
+    def peak(st):
         """The pulse's peak (m): the section-mean pressure's maximum, refined by a parabola
         through its three cells (the elastic tube leaves a slow wake of the wall's
         swelling behind the pulse, which would bias a centroid)."""
@@ -81,19 +86,20 @@ def _pulse_speed(elastic, t1=1.5e-3, t2=3.5e-3):
         a, b, c = pm[j - 1], pm[j], pm[j + 1]
         return float(zc[j] + 0.5 * (a - c) / (a - 2.0 * b + c) * (zc[1] - zc[0]))
 
-    carry = (solver.init(model.prim_to_cons(q)), jnp.zeros(nz), jnp.zeros(nz))
-    n1 = int(round(t1 / dt))
-    carry, _ = jax.lax.scan(step, carry, None, length=n1)
-    z1, s1 = centroid(carry[0]), float(carry[0].t)
-    carry, _ = jax.lax.scan(step, carry, None, length=int(round(t2 / dt)) - n1)
-    z2, s2 = centroid(carry[0]), float(carry[0].t)
-    assert int(carry[0].result) == 0
-    return (z2 - z1) / (s2 - s1), rho0, c0, conf, float(jnp.max(jnp.abs(carry[1])))
+    out = []
+    for elastic in (0.0, 1.0):
+        carry = (solver.init(model.prim_to_cons(q)), jnp.zeros(nz), jnp.zeros(nz))
+        carry = advance(carry, elastic)
+        z1, s1 = peak(carry[0]), float(carry[0].t)
+        carry = advance(carry, elastic)
+        z2, s2 = peak(carry[0]), float(carry[0].t)
+        assert int(carry[0].result) == 0
+        out.append(((z2 - z1) / (s2 - s1), float(jnp.max(jnp.abs(carry[1])))))
+    return out[0][0], out[1][0], rho0, c0, conf, out[1][1]
 
 
 def test_pressure_waves_in_the_elastic_confinement_run_at_the_korteweg_speed():
-    c_rigid, rho, c, conf, _ = _pulse_speed(False)
-    c_el, _, _, _, xi_max = _pulse_speed(True)
+    c_rigid, c_el, rho, c, conf, xi_max = _pulse_speeds()
     c_k = float(conf.korteweg_speed(rho, c, A))
     print(
         f"\npulse speed: rigid tube {c_rigid:.1f} m/s (water c = {c:.1f}), elastic "
