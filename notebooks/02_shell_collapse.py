@@ -59,5 +59,6 @@ def collapse(q):
 
 
 q0 = jnp.asarray([T, 68.9e9, 0.005])
-g = eqx.filter_jit(jax.jacfwd(collapse))(q0)
-print("d ln p / d ln (t, E, ovality) =", np.asarray(g * q0 / collapse(q0)))
+# the value and its Jacobian in one compiled call
+p0, g = eqx.filter_jit(lambda q: (collapse(q), jax.jacfwd(collapse)(q)))(q0)
+print("d ln p / d ln (t, E, ovality) =", np.asarray(g * q0 / p0))
