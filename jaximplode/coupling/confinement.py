@@ -66,7 +66,7 @@ class ElasticConfinement(eqx.Module):
         """A tube of bore radius `a` (m), wall `thickness` (m), Young's modulus `E` (Pa),
         Poisson's ratio `nu` and density `rho` (kg/m^3)."""
         for name, v, ok, rng in (
-            ("confinement bore radius", a, a > 0, "> 0 m"),
+            ("setup.confinement_inner_diameter", 2.0 * a, a > 0, "> 0 m"),
             ("setup.confinement_thickness", thickness, thickness > 0, "> 0 m"),
             ("setup.confinement_E", E, E > 0, "> 0 Pa"),
             ("setup.confinement_nu", nu, -1 < nu < 0.5, "in (-1, 0.5)"),

@@ -296,9 +296,11 @@ class CoupledSolver(eqx.Module):
         fs = self.fluid.init(U, t0)
         shell_state = eqx.tree_at(lambda s: s.t, shell_state, jnp.asarray(t0, U0.dtype))
         z = jnp.zeros((), U0.dtype)
-        zc = jnp.zeros(self.fluid.grid.shape[1], U0.dtype)
+        rings = jnp.zeros(self.fluid.grid.shape[1], U0.dtype)  # the confinement's, at rest
         p_face = self.fluid.model.cons_to_prim(U)[self.fluid.model.i_E][-1]
-        return CoupledState(fs, shell_state, R, jnp.zeros_like(R), z, z, zc, zc, p_face, z, z, z, z)
+        return CoupledState(
+            fs, shell_state, R, jnp.zeros_like(R), z, z, rings, rings, p_face, z, z, z, z
+        )
 
     def wall_pressures(self, U, R, w):
         """Wall-Riemann pressure of each column's cut cell (Pa), and at the shell's rows."""
