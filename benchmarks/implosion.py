@@ -10,7 +10,13 @@ run. With ``--full`` (default for the default resolution) it also runs the whole
 peak resident memory.
 
     python benchmarks/implosion.py [--case experiment] [--cells 0 0.002] [--full-cells 0]
-                                   [--t-end S] [--dtype float32]
+                                   [--t-end S] [--dtype float32] [--out NAME.json]
+
+The convergence study's finest resolution (16 cells across the specimen's 38.1 mm), alone in
+its own process so that its peak memory is its own::
+
+    python benchmarks/implosion.py --cells 0.00238125 --full-cells 0.00238125 \
+        --out implosion_experiment_float32_16cells.json
 """
 
 from __future__ import annotations
@@ -67,10 +73,10 @@ def parts(case, dtype, n=20):
 
     @eqx.filter_jit
     def shell_only(cs, s):
-        def body(s, _):
-            return cs._advance_shell(s, J, Z, dt), None
+        def body(c, _):
+            return cs._advance_shell(*c, J, Z, dt), None
 
-        return jax.lax.scan(body, s, None, length=n)[0]
+        return jax.lax.scan(body, (s, st.x_lo), None, length=n)[0][0]
 
     @eqx.filter_jit
     def coupled(cs, st):
@@ -117,6 +123,7 @@ def main():
     ap.add_argument("--full-cells", type=float, nargs="*", default=[0.0])
     ap.add_argument("--t-end", type=float, default=0.0)
     ap.add_argument("--dtype", default="float32")
+    ap.add_argument("--out", default="", help="JSON file name under benchmarks/results/")
     args = ap.parse_args()
     if args.dtype == "float64":
         jax.config.update("jax_enable_x64", True)
@@ -157,7 +164,7 @@ def main():
         print(json.dumps(r), flush=True)
     d = pathlib.Path(__file__).parent / "results"
     d.mkdir(exist_ok=True)
-    path = d / f"implosion_{args.case}_{args.dtype}.json"
+    path = d / (args.out or f"implosion_{args.case}_{args.dtype}.json")
     path.write_text(json.dumps(out, indent=1))
     print(f"wrote {path}")
 

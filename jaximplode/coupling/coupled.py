@@ -49,6 +49,7 @@ from .embedded import (
     embedded_geometry,
     embedded_rhs,
     mix,
+    mix_increment,
     wall_pressure,
 )
 
@@ -56,6 +57,7 @@ __all__ = [
     "CoupledSolver",
     "CoupledState",
     "station_areas",
+    "station_area_change",
     "column_maps",
 ]
 
@@ -68,6 +70,20 @@ def station_areas(shell: ShellModel, x):
     xy = x[..., :2]
     nxt = jnp.roll(xy, -1, axis=0)
     return 0.5 * jnp.sum(xy[..., 0] * nxt[..., 1] - nxt[..., 0] * xy[..., 1], axis=0)
+
+
+def _shoelace(a, b):
+    an, bn = jnp.roll(a, -1, axis=0), jnp.roll(b, -1, axis=0)
+    return 0.5 * jnp.sum(a[..., 0] * bn[..., 1] - an[..., 0] * b[..., 1], axis=0)
+
+
+def station_area_change(x, d):
+    """``station_areas(x + d) - station_areas(x)`` (m^2) for positions `x` and displacements
+    `d` (m), from the shoelace form's expansion ``S(x, d) + S(d, x) + S(d, d)``: exact, and
+    without the cancellation of the difference of two rounded areas (in float32 that
+    difference quantises the wall velocity in steps of ~3 mm/s for one fluid step)."""
+    xy, dd = x[..., :2], d[..., :2]
+    return _shoelace(xy, dd) + _shoelace(dd, xy) + _shoelace(dd, dd)
 
 
 def column_maps(z_nodes, z0, length, n_z):
@@ -116,7 +132,7 @@ def _rates(G, v):
     return jnp.sum(G * v, axis=(0, 2))
 
 
-def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cut):
+def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cut, x_lo=None):
     """One central-difference step of the shell (as :func:`jaximplode.shell.dynamics.step`)
     under a :class:`StationLoad`, with the water's added mass for the lobe modes and the
     fluid's acoustic impedance implicit, in exactly the form the fluid's wall flux has:
@@ -128,7 +144,13 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
     fluid never gave, measured).
 
     A column whose wall pressure would fall below the cutoff `p_cut` (Pa) is redone at the
-    cutoff and without impedance: the water cannot hold tension."""
+    cutoff and without impedance: the water cannot hold tension.
+
+    With `x_lo` (m, the positions' low-order part; the true positions are ``s.x + x_lo``) the
+    position update is compensated (Kahan summation) and the new low-order part is returned
+    with the state: in float32 a sub-step's displacement near collapse onset is below the
+    positions' rounding unit (3e-8 m at z = 0.3 m, 2e-9 m at r = 19 mm), so the plain sum
+    rounds it away and the slow pre-collapse creep is frozen or exaggerated."""
     W, dz = load.W, load.dz
 
     def kmat(x, Z):
@@ -145,7 +167,13 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
     # the area), and an explicit first half-kick then went unstable in full wall contact
     # (measured: the shell gained 10^3 J of kinetic energy in a few steps)
     vh = _impedance_kick(am, s.v, s.f, h, G0, K0)
-    x = s.x + h * vh
+    dx = h * vh
+    if x_lo is None:
+        x = s.x + dx
+    else:
+        dx_c = dx + x_lo
+        x = s.x + dx_c
+        x_lo = dx_c - (x - s.x)
     t = s.t + h
     f, fe, hist, eps, U, Wp, Ec, V, p, phi = _forces(model, x, s.hist, s.eps, t, load, h, s.phi)
     G1 = grad_areas(x)
@@ -158,12 +186,12 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
     f, fe = f + df, fe + df
     K1, _ = kmat(x, jnp.where(dry, 0.0, load.Z))
     v = _impedance_kick(am, vh, f, h, G1, K1)
-    Wext = s.Wext + 0.5 * jnp.sum((s.f_ext + fe) * (x - s.x))
+    Wext = s.Wext + 0.5 * jnp.sum((s.f_ext + fe) * (x - s.x if x_lo is None else dx))
     # the work the impedance forces take out of the kinetic energy of the two half-kicks,
     # -(h/4) [(v0 + vh) . f_d0(vh) + (vh + v1) . f_d1(v1)], with f_d = -G K G^T v
     r0h, r1h = _rates(G0, vh), _rates(G1, v)
     Wd = s.Wd + 0.25 * h * (_rates(G0, s.v + vh) @ (K0 @ r0h) + _rates(G1, vh + v) @ (K1 @ r1h))
-    return eqx.tree_at(
+    new = eqx.tree_at(
         lambda q: (
             q.x,
             q.v,
@@ -184,6 +212,7 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
         s,
         (x, v, hist, eps, phi, f, fe, t, p, V, U, Wp, Ec, Wext, Wd),
     )
+    return new if x_lo is None else (new, x_lo)
 
 
 class StationLoad(eqx.Module):
@@ -232,6 +261,9 @@ class CoupledState(eqx.Module):
     (Pa, the last step's), each ``(n_z,)``; and, through its face, the energy `conf_flux`
     (J) and water mass `conf_mass` (kg) that left the grid, the work of the face pressure
     on the wall `conf_work` (J) and that of the vessel's pressure outside `vessel_work` (J).
+
+    `x_lo` (m) is the low-order part of the shell's positions (``shell.x + x_lo`` the true
+    ones) that the compensated position update of :func:`shell_substep` carries.
     """
 
     fluid: FluidState
@@ -247,6 +279,7 @@ class CoupledState(eqx.Module):
     conf_mass: jax.Array
     conf_work: jax.Array
     vessel_work: jax.Array
+    x_lo: jax.Array
 
 
 class CoupledSolver(eqx.Module):
@@ -299,7 +332,20 @@ class CoupledSolver(eqx.Module):
         rings = jnp.zeros(self.fluid.grid.shape[1], U0.dtype)  # the confinement's, at rest
         p_face = self.fluid.model.cons_to_prim(U)[self.fluid.model.i_E][-1]
         return CoupledState(
-            fs, shell_state, R, jnp.zeros_like(R), z, z, rings, rings, p_face, z, z, z, z
+            fs,
+            shell_state,
+            R,
+            jnp.zeros_like(R),
+            z,
+            z,
+            rings,
+            rings,
+            p_face,
+            z,
+            z,
+            z,
+            z,
+            jnp.zeros_like(shell_state.x),
         )
 
     def wall_pressures(self, U, R, w):
@@ -336,20 +382,20 @@ class CoupledSolver(eqx.Module):
         return jnp.minimum(dt_f, self.n_sub * dt_s), dt_f
 
     # -- one coupled step ---------------------------------------------------------------
-    def _advance_shell(self, shell_state, J_col, Z_col, dt):
+    def _advance_shell(self, shell_state, J_col, Z_col, dt, x_lo):
         """`n_sub` shell sub-steps under column pressures `J_col` (Pa) with the breathing
-        impedance `Z_col` (Pa s/m) implicit."""
+        impedance `Z_col` (Pa s/m) implicit; `x_lo` (m) the positions' low-order part
+        (returned updated with the state)."""
         shell = self.shell
         load = self.station_load(J_col, Z_col)
         h = dt / self.n_sub
         m = self.fluid.model
         p_cut = jnp.max(jnp.stack([jnp.asarray(e.p_cut) for e in m.materials]))
 
-        def sub(s, _):
-            return shell_substep(shell, s, load, h, self.added_mass, p_cut), None
+        def sub(c, _):
+            return shell_substep(shell, *c[:1], load, h, self.added_mass, p_cut, c[1]), None
 
-        sh, _ = jax.lax.scan(sub, shell_state, None, length=self.n_sub)
-        return sh
+        return jax.lax.scan(sub, (shell_state, x_lo), None, length=self.n_sub)[0]
 
     def station_load(self, p_col, Z_col=None):
         dz = self.fluid.grid.widths(1)
@@ -376,7 +422,7 @@ class CoupledSolver(eqx.Module):
         if bh is None:
             bh = jax.tree.map(lambda a, b: 0.5 * (a + b), b0, b1)
         g0, g1, gh = self.geometry(b0), self.geometry(b1), self.geometry(bh)
-        Q0 = U * (grid.volumes() * g0.phi)[None]
+        vol0 = grid.volumes() * g0.phi
         e_in, pw_in, f_out = [], [], []
 
         def L(V, g, tt):
@@ -391,12 +437,14 @@ class CoupledSolver(eqx.Module):
             qc = cut_state(m.cons_to_prim(V), g)
             return wall_pressure(m, qc, w, qc[m.i_mom])
 
-        Q1 = Q0 + dt * L(U, g0, t)
-        U1, Q1 = mix(grid, g1, Q1, self.phi_mix)
-        Q2 = 0.75 * Q0 + 0.25 * (Q1 + dt * L(U1, g1, t + dt))
-        U2, Q2 = mix(grid, gh, Q2, self.phi_mix)
-        Q3 = Q0 / 3.0 + (2.0 / 3.0) * (Q2 + dt * L(U2, gh, t + 0.5 * dt))
-        Un, _ = mix(grid, g1, Q3, self.phi_mix)
+        # SSP-RK3 on Q = Q0 + D in the increment form of jaximplode.fluid.solver.SSPRK3:
+        # Q1 = Q0 + D1, Q2 = 3 Q0 / 4 + (Q1 + dt L1) / 4, Q3 = Q0 / 3 + 2 (Q2 + dt L2) / 3
+        D1 = dt * L(U, g0, t)
+        U1, D1 = mix_increment(grid, g1, U, vol0, D1, self.phi_mix)
+        D2 = 0.25 * (D1 + dt * L(U1, g1, t + dt))
+        U2, D2 = mix_increment(grid, gh, U, vol0, D2, self.phi_mix)
+        D3 = (2.0 / 3.0) * (D2 + dt * L(U2, gh, t + 0.5 * dt))
+        Un, _ = mix_increment(grid, g1, U, vol0, D3, self.phi_mix)
         # SSP-RK3's effective weights of its three stage operators: 1/6, 1/6, 2/3
         pw = [p_wall(U, g0), p_wall(U1, g1), p_wall(U2, gh)]
         p_bar = (pw[0] + pw[1] + 4.0 * pw[2]) / 6.0
@@ -421,9 +469,15 @@ class CoupledSolver(eqx.Module):
         # then the fluid with the swept geometry (sub-iterating this pair changed nothing
         # measurable once both sides exchange work-conjugate loads, so there is one pass)
         J, Z = self.shell_load(U, st.R, st.w)
-        sh = self._advance_shell(st.shell, J, Z, dt)
+        sh, x_lo = self._advance_shell(st.shell, J, Z, dt, st.x_lo)
         R1 = self.radii(sh.x)
-        w = jnp.where(dt > 0, (R1 - R0) / safe_dt, 0.0)
+        # w = (R1 - R0) / dt, from the area change of the precise displacement (the
+        # difference of the two rounded radii is quantised in float32)
+        d = (sh.x - st.shell.x) + (x_lo - st.x_lo)
+        dA = self.W_col @ station_area_change(st.shell.x, d)
+        R_sum = R0 + R1
+        w = jnp.where((dt > 0) & (R_sum > 0), dA / (jnp.pi * jnp.where(R_sum > 0, R_sum, 1.0)), 0.0)
+        w = w / safe_dt
         # the elastic confinement first, under its face pressure of the last step; the
         # fluid then sees its new velocity on the outer face
         xi1, v1 = st.conf_xi, st.conf_v
@@ -476,6 +530,7 @@ class CoupledSolver(eqx.Module):
             conf_mass=keep(st.conf_mass + d_mass, st.conf_mass),
             conf_work=keep(st.conf_work + d_work, st.conf_work),
             vessel_work=keep(st.vessel_work + d_ves, st.vessel_work),
+            x_lo=keep(x_lo, st.x_lo),
         )
 
     def _wall_energy(self, st):

@@ -54,6 +54,7 @@ __all__ = [
     "embedded_geometry",
     "embedded_rhs",
     "mix",
+    "mix_increment",
     "wall_pressure",
 ]
 
@@ -270,6 +271,16 @@ def _to_prev(a):
     return jnp.concatenate([a[..., 1:], jnp.zeros_like(a[..., :1])], axis=-1)
 
 
+def _mix_masks(geo, phi_mix):
+    cdir = geo.cap_dir[None, :]
+    small = geo.phi < phi_mix
+    to_hi = small & (cdir > 0)
+    to_lo = small & (cdir < 0)
+    big = ((geo.phi >= phi_mix) | (cdir != 0)).astype(jnp.int32)
+    pool = (jnp.cumsum(big, axis=0) - big) == 0  # up to and including the first big cell
+    return to_hi, to_lo, pool
+
+
 def mix(grid, geo, Q, phi_mix=0.5):
     """Cell averages from extensive amounts `Q`, pooling small and covered cells (see the
     module docstring). Returns ``(U, Q)`` with `Q` redistributed.
@@ -278,17 +289,12 @@ def mix(grid, geo, Q, phi_mix=0.5):
     face, so it is pooled axially, with the cell beyond that face (which has no body); in
     the other columns, radially outwards."""
     vol = grid.volumes() * geo.phi
-    cdir = geo.cap_dir[None, :]
-    small = geo.phi < phi_mix
-    to_hi = small & (cdir > 0)
-    to_lo = small & (cdir < 0)
+    to_hi, to_lo, pool = _mix_masks(geo, phi_mix)
     moved = to_hi | to_lo
     Qa = jnp.where(moved[None], 0.0, Q) + _to_next(jnp.where(to_hi[None], Q, 0.0))
     Qa = Qa + _to_prev(jnp.where(to_lo[None], Q, 0.0))
     Va = jnp.where(moved, 0.0, vol) + _to_next(jnp.where(to_hi, vol, 0.0))
     Va = Va + _to_prev(jnp.where(to_lo, vol, 0.0))
-    big = ((geo.phi >= phi_mix) | (cdir != 0)).astype(jnp.int32)
-    pool = (jnp.cumsum(big, axis=0) - big) == 0  # up to and including the first big cell
     Qp = jnp.sum(jnp.where(pool[None], Qa, 0.0), axis=1)
     Vp = jnp.sum(jnp.where(pool, Va, 0.0), axis=0)
     # a column the body closes completely has no fluid: its cells hold the domain's mean
@@ -300,3 +306,25 @@ def mix(grid, geo, Q, phi_mix=0.5):
     U = jnp.where(to_hi[None], _to_prev(U), U)
     U = jnp.where(to_lo[None], _to_next(U), U)
     return U, U * vol[None]
+
+
+def mix_increment(grid, geo, U0, vol0, D, phi_mix=0.5):
+    """:func:`mix` of ``Q = U0 vol0 + D`` (cell averages `U0` on the volumes `vol0` of the
+    step's start, m^3 per radian, and the increment `D` of the extensive amounts), returning
+    ``(U, D)`` with the increment redistributed.
+
+    A cell that no pool or cap transfer touches gets ``U0 (vol0 / vol) + D / vol`` instead
+    of ``(U0 vol0 + D) / vol``: the same in real arithmetic, but exactly ``U0`` where
+    nothing flows and the volume is unchanged. In float32 the round trip through the
+    extensive amounts moved the water's density by a rounding unit (135 Pa) in about one
+    cell of three each step (measured), a drift that SSP-RK3's stages then accumulate."""
+    vol = grid.volumes() * geo.phi
+    U, Q = mix(grid, geo, U0 * vol0[None] + D, phi_mix)
+    to_hi, to_lo, pool = _mix_masks(geo, phi_mix)
+    received = _to_next(to_hi) | _to_prev(to_lo)
+    alone = jnp.sum(pool, axis=0, keepdims=True) == 1  # a pool of one cell: itself
+    plain = (~pool | alone) & ~(to_hi | to_lo | received) & (vol > 0)
+    safe = jnp.where(plain, vol, 1.0)
+    U_plain = U0 * (jnp.where(plain, vol0, 1.0) / safe)[None] + D / safe[None]
+    U = jnp.where(plain[None], U_plain, U)
+    return U, jnp.where(plain[None], D, Q - U0 * vol0[None])

@@ -46,24 +46,33 @@ class ForwardEuler(AbstractStepper):
 
 
 class SSPRK2(AbstractStepper):
-    """Two-stage SSP Runge–Kutta (Heun)."""
+    """Two-stage SSP Runge–Kutta (Heun), in increment form (see :class:`SSPRK3`)."""
 
     order: ClassVar[int] = 2
 
     def __call__(self, L, U, dt):
-        U1 = U + dt * L(U)
-        return 0.5 * U + 0.5 * (U1 + dt * L(U1))
+        D1 = dt * L(U)
+        return U + 0.5 * (D1 + dt * L(U + D1))
 
 
 class SSPRK3(AbstractStepper):
-    """Three-stage third-order SSP Runge–Kutta (Shu & Osher 1988)."""
+    """Three-stage third-order SSP Runge–Kutta (Shu & Osher 1988).
+
+    Written in increment form, ``U1 = U + D1``, ``U2 = U + D2``, ``U^{n+1} = U + D3`` with
+    ``D1 = dt L(U)``, ``D2 = (D1 + dt L(U1)) / 4``, ``D3 = 2 (D2 + dt L(U2)) / 3``, which is
+    the convex form ``U2 = 3U/4 + (U1 + dt L(U1))/4``, ``U^{n+1} = U/3 + 2(U2 + dt L(U2))/3``
+    exactly in real arithmetic. In float32 the convex form rounds ``3U/4 + U/4`` and
+    ``U/3 + 2U/3`` at every step even where nothing changes: with water's stiffness (one
+    unit of float32 density rounding is 135 Pa) a uniform state at rest drifted by 13 kPa
+    in 800 steps (measured on the experiment's grid); in increment form it stays exact."""
 
     order: ClassVar[int] = 3
 
     def __call__(self, L, U, dt):
-        U1 = U + dt * L(U)
-        U2 = 0.75 * U + 0.25 * (U1 + dt * L(U1))
-        return U / 3.0 + (2.0 / 3.0) * (U2 + dt * L(U2))
+        D1 = dt * L(U)
+        D2 = 0.25 * (D1 + dt * L(U + D1))
+        D3 = (2.0 / 3.0) * (D2 + dt * L(U + D2))
+        return U + D3
 
 
 class FluidState(eqx.Module):
