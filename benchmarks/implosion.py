@@ -74,7 +74,7 @@ def parts(case, dtype, n=20):
     @eqx.filter_jit
     def shell_only(cs, s):
         def body(c, _):
-            return cs._advance_shell(*c, J, Z, dt), None
+            return cs._advance_shell(c[0], J, Z, dt, c[1]), None
 
         return jax.lax.scan(body, (s, st.x_lo), None, length=n)[0][0]
 

@@ -438,6 +438,13 @@ def build_coupled(
     shift = jnp.asarray([0.0, 0.0, za], dt_)
     shell = dataclasses.replace(shell, X=shell.X + shift)
     x0 = jnp.asarray(shell_x0, dt_) + shift
+    x_lo0 = None
+    concrete = all(
+        v is None or not isinstance(v, jax.core.Tracer) for v in (shell_x0, thickness, E, ovality)
+    )
+    if dt_ == jnp.float32 and concrete:
+        design = {"thickness": thickness, "E": E, "ovality": ovality}
+        shell, x0, x_lo0 = _float32_reference(c, shell, shell_x0, za, contact, design)
     hist0 = jax.tree.map(lambda v: jnp.asarray(v, dt_), shell_hist0)
     R, t, L, Ro = _shell_geometry(case)
     Wc, Wr, j0, j1 = column_maps(zn, za, L, shell.n_z)
@@ -473,10 +480,47 @@ def build_coupled(
     s0 = init_state(
         shell, cs.station_load(jnp.full(grid.shape[1:], p_hold)), x0=x0, dt=1e-7, hist0=hist0
     )
-    state = cs.init(U0, s0)
+    state = cs.init(U0, s0, x_lo=x_lo0)
     names = tuple(sensor_table(case))
     pos = jnp.asarray([sensor_table(case)[n] for n in names], dt_)
     return cs, state, Sensors(pos, names)
+
+
+def _float32_reference(case, shell, shell_x0, za, contact, design):
+    """A float32 shell in the fluid's frame whose reference metrics are those of the exact
+    (float64) reference, and its start split into rounded positions and their low-order
+    part ``(shell, x0, x_lo)`` (m). Shifting the reference by ``z_a`` in float32 and
+    rounding the start moved each node's displacement by up to a rounding unit (3e-8 m at
+    z = 0.45 m): a static strain error of 1.6e-6, 110 kPa of axial stress, against the
+    float64 run's equilibrium. `design`: the build's thickness, E and ovality overrides."""
+    import equinox as eqx
+
+    c = copy.deepcopy(case)
+    c["solver"]["dtype"] = "float64"
+    with jax.enable_x64(True):
+        d64 = {k: None if v is None else np.asarray(v, np.float64) for k, v in design.items()}
+        s64 = SC.build_model(
+            c,
+            contact=contact,
+            contact_stiffness=float(case["shell_contact"]["stiffness"]),
+            **d64,
+        )
+        metrics = [np.asarray(getattr(s64, f), np.float64) for f in _METRICS]
+        X64 = np.asarray(s64.X, np.float64)
+    shift = np.asarray([0.0, 0.0, float(za)])
+    x_true = np.asarray(shell_x0, np.float64) + shift
+    x_hi = x_true.astype(np.float32)
+    x_lo = (x_true - x_hi.astype(np.float64)).astype(np.float32)
+    shell = eqx.tree_at(
+        lambda m: (m.X,) + tuple(getattr(m, f) for f in _METRICS),
+        shell,
+        (jnp.asarray((X64 + shift).astype(np.float32)),)
+        + tuple(jnp.asarray(a.astype(np.float32)) for a in metrics),
+    )
+    return shell, jnp.asarray(x_hi), jnp.asarray(x_lo)
+
+
+_METRICS = ("A_corner", "A_node", "B_node")
 
 
 def _confinement(case, dtype=None):

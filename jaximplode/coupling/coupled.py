@@ -150,7 +150,8 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
     position update is compensated (Kahan summation) and the new low-order part is returned
     with the state: in float32 a sub-step's displacement near collapse onset is below the
     positions' rounding unit (3e-8 m at z = 0.3 m, 2e-9 m at r = 19 mm), so the plain sum
-    rounds it away and the slow pre-collapse creep is frozen or exaggerated."""
+    rounds it away and the slow pre-collapse creep is frozen or exaggerated. The strains are
+    then those of the true positions too (:meth:`ShellModel.strains` with `x_lo`)."""
     W, dz = load.W, load.dz
 
     def kmat(x, Z):
@@ -175,7 +176,9 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
         x = s.x + dx_c
         x_lo = dx_c - (x - s.x)
     t = s.t + h
-    f, fe, hist, eps, U, Wp, Ec, V, p, phi = _forces(model, x, s.hist, s.eps, t, load, h, s.phi)
+    f, fe, hist, eps, U, Wp, Ec, V, p, phi = _forces(
+        model, x, s.hist, s.eps, t, load, h, s.phi, x_lo
+    )
     G1 = grad_areas(x)
     K1, two_pi_R = kmat(x, load.Z)
     v = _impedance_kick(am, vh, f, h, G1, K1)
@@ -321,7 +324,9 @@ class CoupledSolver(eqx.Module):
         return jnp.sum(g.volumes() * (1.0 - geo.phi)) * g.angular_factor
 
     # -- state -------------------------------------------------------------------------
-    def init(self, U0, shell_state: ShellState, t0=0.0) -> CoupledState:
+    def init(self, U0, shell_state: ShellState, t0=0.0, x_lo=None) -> CoupledState:
+        """The coupled state with the fluid `U0` mixed onto the body; `x_lo` (m) the
+        starting positions' low-order part (default zeros)."""
         R = self.radii(shell_state.x)
         geo = self.geometry(R)
         vol = self.fluid.grid.volumes()
@@ -345,7 +350,7 @@ class CoupledSolver(eqx.Module):
             z,
             z,
             z,
-            jnp.zeros_like(shell_state.x),
+            jnp.zeros_like(shell_state.x) if x_lo is None else x_lo,
         )
 
     def wall_pressures(self, U, R, w):

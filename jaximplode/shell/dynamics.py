@@ -119,7 +119,7 @@ class ShellState(eqx.Module):
     hist_peak: PlasticState
 
 
-def _forces(model: ShellModel, x, hist, eps_prev, t, load: AbstractLoad, dt, phi_prev):
+def _forces(model: ShellModel, x, hist, eps_prev, t, load: AbstractLoad, dt, phi_prev, x_lo=None):
     V, dV = jax.value_and_grad(model.volume)(x)
     p = load.pressure(t, V, x)
     p = jnp.asarray(p, x.dtype)
@@ -132,7 +132,7 @@ def _forces(model: ShellModel, x, hist, eps_prev, t, load: AbstractLoad, dt, phi
     f_ext = f_p + model.gas_pressure_at(V) * dV
     wind, phi = model.unwrap(x, phi_prev)
     if model.material.rate_dependent:
-        eps = model.material_strains(x, wind)
+        eps = model.material_strains(x, wind, x_lo)
         de = eps - eps_prev
         # equivalent (incompressible) strain rate (2/sqrt 3) sqrt(e11^2 + e22^2 + e11 e22
         # + e12^2), e12 = gamma12 / 2
@@ -140,7 +140,7 @@ def _forces(model: ShellModel, x, hist, eps_prev, t, load: AbstractLoad, dt, phi
         rate = 2.0 / jnp.sqrt(3.0) * jnp.sqrt(q + jnp.finfo(x.dtype).tiny) / dt
     else:
         eps, rate = eps_prev, None
-    f_int, new, U, Wp = model.internal_force(x, hist, rate, wind)
+    f_int, new, U, Wp = model.internal_force(x, hist, rate, wind, x_lo)
     f_c, Ec = model.contact_force(x)
     return f_int + f_ext + f_c, f_ext, new, eps, U, Wp, Ec, V, jnp.mean(p), phi
 

@@ -193,6 +193,21 @@ class ShellModel(eqx.Module):
         zz = jnp.stack([zp, zp, zm, zm], axis=2)
         return th, zz
 
+    def _split(self, x, x_lo):
+        """``(X, u)``: the reference and the displacement ``x + x_lo - X`` (m), whose linear
+        stencils summed give those of the true positions ``x + x_lo`` without the rounding
+        of ``x`` (a difference of two float32 positions 19 mm apart at z = 0.45 m is
+        quantised at 1.6e-6 of strain, 110 kPa of axial stress)."""
+        return self.X, (x - self.X) + x_lo
+
+    def _extend_lin(self, u):
+        """:meth:`_extend`'s linear part (the ghost rows of a displacement)."""
+        if self.end_rotation == "clamped":
+            g0, gn = u[:, 1], u[:, -2]
+        else:
+            g0, gn = 2.0 * u[:, 0] - u[:, 1], 2.0 * u[:, -1] - u[:, -2]
+        return jnp.concatenate([g0[:, None], u, gn[:, None]], axis=1)
+
     def _extend(self, x):
         """Ghost rows below z=0 and above z=L: ``(nt, nz+2, 3)``."""
         X = self.X
@@ -224,11 +239,28 @@ class ShellModel(eqx.Module):
         wind = jnp.round((jax.lax.stop_gradient(phi_prev) - raw) / (2.0 * jnp.pi))
         return wind, raw + (2.0 * jnp.pi) * wind
 
-    def _curvature(self, x, wind=None):
+    def _curvature(self, x, wind=None, x_lo=None):
         dth = self.dtheta
         xp, xm = jnp.roll(x, -1, 0), jnp.roll(x, 1, 0)
-        xtt = (xp - 2.0 * x + xm) / dth**2
-        tt = (xp - xm) / (2.0 * dth)
+
+        def theta_stencils(y):
+            yp, ym = jnp.roll(y, -1, 0), jnp.roll(y, 1, 0)
+            return (yp - 2.0 * y + ym) / dth**2, (yp - ym) / (2.0 * dth)
+
+        def z_stencils(ye, y):
+            up, dn = ye[:, 2:], ye[:, :-2]
+            dz = self.dz
+            xtz = (
+                jnp.roll(up, -1, 0) - jnp.roll(dn, -1, 0) - jnp.roll(up, 1, 0) + jnp.roll(dn, 1, 0)
+            ) / (4.0 * dth * dz)
+            return (up - dn) / (2.0 * dz), (up - 2.0 * y + dn) / dz**2, xtz
+
+        if x_lo is None:
+            xtt, tt = theta_stencils(x)
+        else:
+            X, u = self._split(x, x_lo)
+            (aX, bX), (au, bu) = theta_stencils(X), theta_stencils(u)
+            xtt, tt = aX + au, bX + bu
         if self.ring:
             tz = jnp.zeros_like(x).at[..., 2].set(1.0)
             n = _section_normal(x, xp, xm, tz, wind)
@@ -236,24 +268,29 @@ class ShellModel(eqx.Module):
                 [_dot(n, xtt), jnp.zeros_like(xtt[..., 0]), jnp.zeros_like(xtt[..., 0])], axis=-1
             )
         else:
-            xe = self._extend(x)
-            up, dn = xe[:, 2:], xe[:, :-2]
-            dz = self.dz
-            tz = (up - dn) / (2.0 * dz)
-            xzz = (up - 2.0 * x + dn) / dz**2
-            xtz = (
-                jnp.roll(up, -1, 0) - jnp.roll(dn, -1, 0) - jnp.roll(up, 1, 0) + jnp.roll(dn, 1, 0)
-            ) / (4.0 * dth * dz)
+            if x_lo is None:
+                tz, xzz, xtz = z_stencils(self._extend(x), x)
+            else:
+                sX = z_stencils(self._extend(X), X)
+                su = z_stencils(self._extend_lin(u), u)
+                tz, xzz, xtz = (a + b for a, b in zip(sX, su, strict=True))
             n = _section_normal(x, xp, xm, tz, wind)
             b = jnp.stack([_dot(n, xtt), _dot(n, xzz), _dot(n, xtz)], axis=-1)
         a = jnp.stack([_dot(tt, tt), _dot(tz, tz)], axis=-1)
         return b, a
 
-    def strains(self, x, wind=None):
+    def strains(self, x, wind=None, x_lo=None):
         """Membrane strains at corners ``(nt, nz, 4, 3)`` and bending strains at nodes
         ``(nt, nz, 3)`` (1/m), Voigt ``[theta theta, zz, 2 theta z]``; `wind` as in
-        :meth:`unwrap`."""
-        th, zz = self._corner_tangents(x)
+        :meth:`unwrap`. With `x_lo` (m, the positions' low-order part of a compensated
+        update) the positions are ``x + x_lo`` and the linear stencils are taken of the
+        reference and the displacement apart (:meth:`_split`)."""
+        if x_lo is None:
+            th, zz = self._corner_tangents(x)
+        else:
+            X, u = self._split(x, x_lo)
+            (thX, zzX), (thu, zzu) = self._corner_tangents(X), self._corner_tangents(u)
+            th, zz = thX + thu, (zzX if self.ring else zzX + zzu)
         a11, a22, a12 = _dot(th, th), _dot(zz, zz), _dot(th, zz)
         A = self.A_corner
         A11, A22, A12 = A[..., 0], A[..., 1], A[..., 2]
@@ -261,7 +298,7 @@ class ShellModel(eqx.Module):
             [0.5 * (a11 - A11) / A11, 0.5 * (a22 - A22) / A22, (a12 - A12) / jnp.sqrt(A11 * A22)],
             axis=-1,
         )
-        b, _ = self._curvature(x, wind)
+        b, _ = self._curvature(x, wind, x_lo)
         B, An = self.B_node, self.A_node
         kap = jnp.stack(
             [
@@ -280,8 +317,8 @@ class ShellModel(eqx.Module):
         W = self.w_corner[:, :, :, None] * self.thickness[:, :, None, None] * self.zeta_w
         return eps, zeta, W
 
-    def material_strains(self, x, wind=None):
-        em, kap = self.strains(x, wind)
+    def material_strains(self, x, wind=None, x_lo=None):
+        em, kap = self.strains(x, wind, x_lo)
         eps, _, _ = self._points(em, kap)
         return eps
 
@@ -292,12 +329,12 @@ class ShellModel(eqx.Module):
         eps, _, W = self._points(em, kap)
         return jnp.sum(W * self.material.energy_density(eps))
 
-    def internal_force(self, x, hist: PlasticState, rate=None, wind=None):
+    def internal_force(self, x, hist: PlasticState, rate=None, wind=None, x_lo=None):
         """Internal nodal forces (N) ``(nt, nz, 3)`` with the return-mapped history (`wind`
-        as in :meth:`unwrap`).
+        as in :meth:`unwrap`, `x_lo` as in :meth:`strains`).
 
         Returns ``(force, new_hist, elastic_energy, plastic_work)``."""
-        (em, kap), vjp = jax.vjp(lambda y: self.strains(y, wind), x)
+        (em, kap), vjp = jax.vjp(lambda y: self.strains(y, wind, x_lo), x)
         eps, zeta, W = self._points(em, kap)
         if rate is None:
             rate = jnp.zeros(eps.shape[:-1], x.dtype)

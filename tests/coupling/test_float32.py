@@ -145,3 +145,31 @@ def test_wall_velocity_area_change_is_exact_in_float32():
     print(f"\narea change, float32: difference of areas {err_naive:.1e}, expansion {err_ours:.1e}")
     assert err_ours < 1e-4
     assert err_naive > 10 * err_ours  # the case the expansion exists for
+
+
+def test_float32_coupled_start_has_the_float64_strains():
+    """The float32 coupled run starts from the float64 predictor's equilibrium with the
+    same strains: the reference metrics are the float64 ones and the start keeps its
+    low-order part (``CoupledState.x_lo``), from which the strains' stencils are taken
+    apart (``ShellModel.strains(x, x_lo=...)``). Rounding the shifted positions instead gave
+    a strain error of 7.6e-6, 0.9 % of the largest strain (the specimen, measured)."""
+    case = implosion_case("experiment", "mesh.n_theta=16", "mesh.n_z=9")
+    pred = IK.predict(case)
+    sp = pred.state_at_peak
+    p = pred.collapse_pressure_absolute
+    cs64, st64, _ = IK.build_coupled(case, "float64", sp.x, sp.hist, p)
+    em64 = np.asarray(cs64.shell.strains(st64.shell.x)[0])
+    with jax.enable_x64(False):
+        cs, st, _ = IK.build_coupled(case, "float32", sp.x, sp.hist, p)
+        assert st.shell.x.dtype == jnp.float32
+        em_split = np.asarray(cs.shell.strains(st.shell.x, x_lo=st.x_lo)[0], float)
+        em_round = np.asarray(cs.shell.strains(st.shell.x + st.x_lo)[0], float)
+    e_split = float(np.max(np.abs(em_split - em64)))
+    e_round = float(np.max(np.abs(em_round - em64)))
+    scale = float(np.max(np.abs(em64)))
+    print(
+        f"\nfloat32 start strain error: split {e_split:.1e}, rounded {e_round:.1e}, "
+        f"largest strain {scale:.1e}"
+    )
+    assert e_split < 1e-3 * scale
+    assert e_round > 10 * e_split
