@@ -489,10 +489,13 @@ def build_coupled(
 def _float32_reference(case, shell, shell_x0, za, contact, design):
     """A float32 shell in the fluid's frame whose reference metrics are those of the exact
     (float64) reference, and its start split into rounded positions and their low-order
-    part ``(shell, x0, x_lo)`` (m). Shifting the reference by ``z_a`` in float32 and
-    rounding the start moved each node's displacement by up to a rounding unit (3e-8 m at
-    z = 0.45 m): a static strain error of 1.6e-6, 110 kPa of axial stress, against the
-    float64 run's equilibrium. `design`: the build's thickness, E and ovality overrides."""
+    part ``(shell, x0, x_lo)`` (m). Shifting the float32 reference by ``z_a`` (it keeps
+    the metrics of the unshifted one) and rounding the start moved each node's displacement
+    by up to a rounding unit (3e-8 m at z = 0.45 m): a membrane-strain error of 7.6e-6
+    (0.9 % of the largest strain of the specimen's start, measured; 3.7e-6 on the CI mesh,
+    tests/coupling/test_float32.py) against the float64 run's equilibrium. The float64
+    build is done once per run, on the host. `design`: the thickness, E and ovality
+    overrides of the build."""
     import equinox as eqx
 
     c = copy.deepcopy(case)

@@ -398,7 +398,7 @@ class CoupledSolver(eqx.Module):
         p_cut = jnp.max(jnp.stack([jnp.asarray(e.p_cut) for e in m.materials]))
 
         def sub(c, _):
-            return shell_substep(shell, *c[:1], load, h, self.added_mass, p_cut, c[1]), None
+            return shell_substep(shell, c[0], load, h, self.added_mass, p_cut, c[1]), None
 
         return jax.lax.scan(sub, (shell_state, x_lo), None, length=self.n_sub)[0]
 
@@ -481,8 +481,8 @@ class CoupledSolver(eqx.Module):
         d = (sh.x - st.shell.x) + (x_lo - st.x_lo)
         dA = self.W_col @ station_area_change(st.shell.x, d)
         R_sum = R0 + R1
-        w = jnp.where((dt > 0) & (R_sum > 0), dA / (jnp.pi * jnp.where(R_sum > 0, R_sum, 1.0)), 0.0)
-        w = w / safe_dt
+        ok_w = (dt > 0) & (R_sum > 0)
+        w = jnp.where(ok_w, dA / (jnp.pi * jnp.where(ok_w, R_sum, 1.0) * safe_dt), 0.0)
         # the elastic confinement first, under its face pressure of the last step; the
         # fluid then sees its new velocity on the outer face
         xi1, v1 = st.conf_xi, st.conf_v

@@ -288,6 +288,11 @@ def mix(grid, geo, Q, phi_mix=0.5):
     In an end cap's column a small cell is the fluid between the cap and the column's outer
     face, so it is pooled axially, with the cell beyond that face (which has no body); in
     the other columns, radially outwards."""
+    U, Q, _ = _mix(grid, geo, Q, phi_mix)
+    return U, Q
+
+
+def _mix(grid, geo, Q, phi_mix):
     vol = grid.volumes() * geo.phi
     to_hi, to_lo, pool = _mix_masks(geo, phi_mix)
     moved = to_hi | to_lo
@@ -305,7 +310,7 @@ def mix(grid, geo, Q, phi_mix=0.5):
     U = jnp.where(pool[None], Up[:, None, :], Qa / safe[None])
     U = jnp.where(to_hi[None], _to_prev(U), U)
     U = jnp.where(to_lo[None], _to_next(U), U)
-    return U, U * vol[None]
+    return U, U * vol[None], (vol, to_hi, to_lo, pool)
 
 
 def mix_increment(grid, geo, U0, vol0, D, phi_mix=0.5):
@@ -318,9 +323,7 @@ def mix_increment(grid, geo, U0, vol0, D, phi_mix=0.5):
     nothing flows and the volume is unchanged. In float32 the round trip through the
     extensive amounts moved the water's density by a rounding unit (135 Pa) in about one
     cell of three each step (measured), a drift that SSP-RK3's stages then accumulate."""
-    vol = grid.volumes() * geo.phi
-    U, Q = mix(grid, geo, U0 * vol0[None] + D, phi_mix)
-    to_hi, to_lo, pool = _mix_masks(geo, phi_mix)
+    U, Q, (vol, to_hi, to_lo, pool) = _mix(grid, geo, U0 * vol0[None] + D, phi_mix)
     received = _to_next(to_hi) | _to_prev(to_lo)
     alone = jnp.sum(pool, axis=0, keepdims=True) == 1  # a pool of one cell: itself
     plain = (~pool | alone) & ~(to_hi | to_lo | received) & (vol > 0)
