@@ -190,3 +190,24 @@ def test_station_load_carries_the_full_end_load_on_the_caps():
     got, want = float(jnp.sum(f[:, 0, 2])), float(jnp.sum(fe[:, 0, 2]))
     print(f"\naxial load on the low cap: station load {got:.1f} N, exact {want:.1f} N")
     assert abs(got / want - 1.0) < 0.01
+
+
+def test_a_loading_that_cannot_collapse_ends_no_collapse_and_is_saved(tmp_path):
+    """No trigger and 0.4 ms: the tube cannot collapse in the run time. That is not an
+    error: the run ends with the status ``no-collapse`` and its results are written."""
+    import h5py
+
+    from jaximplode.io import write_results
+
+    keep = ("run.t_end", "loading.trigger_overpressure")
+    sets = tuple(s for s in SETS if not s.startswith(keep))
+    case = implosion_case("experiment", *sets, "loading.trigger_overpressure=0", "run.t_end=0.0004")
+    out = IK.run(case, dtype="float64")
+    assert out.status == "no-collapse"
+    assert out.summary.get("collapse_time") is None  # no onset to report
+    path = write_results(
+        tmp_path / "results.h5", out, case_toml="", dtype="float64", device="cpu", wall_time_s=1.0
+    )
+    with h5py.File(path, "r") as f:
+        assert f.attrs["status"] == "no-collapse"
+        assert f["sensors/sensor2/pressure"].shape[0] == out.time.shape[0] > 10
