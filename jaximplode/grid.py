@@ -12,7 +12,10 @@ Geometries (one code path, finite volumes with exact metric terms):
 - ``"planar"`` (1D, 2D, 3D Cartesian);
 - ``"cylindrical"`` (1D radial, per radian and unit length) and ``"spherical"`` (1D radial,
   per steradian);
-- ``"axisymmetric"`` (2D r–z, axis 0 is r, axis 1 is z, per radian).
+- ``"axisymmetric"`` (2D r–z, axis 0 is r, axis 1 is z, per radian);
+- ``"polar"`` (3D cylindrical-polar r–θ–z: axis 0 is r (m), axis 1 the angle θ (rad), axis 2
+  is z (m)); volumes and areas are physical (m^3, m^2) over the angles the θ axis spans, and
+  the θ faces are the half-planes θ = const, of area Δr Δz.
 
 Totals over the grid are multiplied by :attr:`Grid.angular_factor` (2π or 4π) to give the
 physical quantity.
@@ -33,7 +36,7 @@ from .errors import InputError
 GEOMETRIES = {
     1: ("planar", "cylindrical", "spherical"),
     2: ("planar", "axisymmetric"),
-    3: ("planar",),
+    3: ("planar", "polar"),
 }
 
 
@@ -126,6 +129,10 @@ class Grid(eqx.Module):
                     raise InputError(f"grid.axis{a}.nodes", "non-monotone", "strictly increasing")
                 if self.radial and a == 0 and xv[0] < 0:
                     raise InputError("grid.r.points[0]", float(xv[0]), ">= 0 (radial coordinate)")
+                if self.geometry == "polar" and a == 1 and xv[-1] - xv[0] > 2 * math.pi + 1e-9:
+                    raise InputError(
+                        "grid.theta.points", [float(xv[0]), float(xv[-1])], "a span <= 2 pi rad"
+                    )
 
     # -- structure (static) -------------------------------------------------
     @property
@@ -144,14 +151,19 @@ class Grid(eqx.Module):
     @property
     def angular_factor(self) -> float:
         """Multiplier from per-radian/steradian totals to physical totals."""
-        return {"planar": 1.0, "cylindrical": 2 * math.pi, "axisymmetric": 2 * math.pi}.get(
-            self.geometry, 4 * math.pi
-        )
+        return {
+            "planar": 1.0,
+            "polar": 1.0,
+            "cylindrical": 2 * math.pi,
+            "axisymmetric": 2 * math.pi,
+        }.get(self.geometry, 4 * math.pi)
 
     @property
     def axis_names(self) -> tuple[str, ...]:
         if self.geometry == "axisymmetric":
             return ("r", "z")
+        if self.geometry == "polar":
+            return ("r", "theta", "z")
         if self.radial:
             return ("r",)
         return ("x", "y", "z")[: self.ndim]
@@ -197,15 +209,23 @@ class Grid(eqx.Module):
                     fa, _ = self._radial_moments()
                     area = area * self._bc(fa, b)
             else:
-                if b == 0 and self.radial:
+                # a polar grid's θ face is the flat strip Δr Δz
+                if b == 0 and self.radial and not (self.geometry == "polar" and a == 1):
                     _, w = self._radial_moments()
                 else:
                     w = self.widths(b)
                 area = area * self._bc(w, b)
         return area
 
+    def lengths(self, a: int) -> Array:
+        """Physical cell extents (m) along axis `a`, broadcastable to `shape`: the widths,
+        but ``r_c Δθ`` (the arc at the cell centre) along a polar grid's θ axis."""
+        if self.geometry == "polar" and a == 1:
+            return self._bc(self.centres(0), 0) * self._bc(self.widths(1), 1)
+        return self._bc(self.widths(a), a)
+
     def min_width(self) -> Array:
-        return jnp.min(jnp.stack([jnp.min(self.widths(a)) for a in range(self.ndim)]))
+        return jnp.min(jnp.stack([jnp.min(self.lengths(a)) for a in range(self.ndim)]))
 
     def bounds(self, a: int):
         return self.nodes[a][0], self.nodes[a][-1]

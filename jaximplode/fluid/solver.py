@@ -5,9 +5,14 @@ Finite volumes with exact metric terms: the update of cell ``i`` is
 geometric pressure source ``p (A_{i+1/2} - A_{i-1/2}) / V_i`` in the radial momentum of
 cylindrical, spherical and axisymmetric grids. Because the source uses the same face areas
 as the fluxes, a uniform state at rest is preserved to round-off in every geometry, including
-at the axis (zero face area there). Time integration is strong-stability-preserving
-Runge–Kutta (Shu & Osher, J. Comput. Phys. 77, 1988; Gottlieb, Shu & Tadmor, SIAM Rev. 43,
-2001) with a CFL time step ``dt = CFL / max Σ_a (|u_a| + c)/Δx_a``.
+at the axis (zero face area there). On a 3D polar (r, θ, z) grid the velocity components are
+the local ones (u_r, u_θ, u_z) and the momentum equations carry the centrifugal and Coriolis
+terms of the rotating basis, ``+ρu_θ²/r`` in the radial and ``-ρu_r u_θ/r`` in the azimuthal
+momentum (the equations of motion in cylindrical coordinates, Batchelor, *An Introduction to
+Fluid Dynamics*, 1967, appendix 2), with ``1/r`` the same metric ``(A_{i+1/2} - A_{i-1/2}) /
+V_i``. Time integration is strong-stability-preserving Runge–Kutta (Shu & Osher, J. Comput.
+Phys. 77, 1988; Gottlieb, Shu & Tadmor, SIAM Rev. 43, 2001) with a CFL time step
+``dt = CFL / max Σ_a (|u_a| + c)/Δx_a`` (``Δx_a`` the physical length, ``r Δθ`` along θ).
 """
 
 from __future__ import annotations
@@ -73,6 +78,17 @@ class SSPRK3(AbstractStepper):
         D2 = 0.25 * (D1 + dt * L(U + D1))
         D3 = (2.0 / 3.0) * (D2 + dt * L(U + D2))
         return U + D3
+
+
+def polar_sources(model, q, inv_r):
+    """The rotating basis' terms of a polar grid's momentum, shape ``(nvar, ...)``: the
+    centrifugal ``ρu_θ² / r`` (radial) and Coriolis ``-ρu_r u_θ / r`` (azimuthal), from
+    primitives `q` and the metric `inv_r` (1/m)."""
+    rho = model.density(q)
+    ur, ut = q[model.i_mom], q[model.i_mom + 1]
+    s = jnp.zeros_like(q)
+    s = s.at[model.i_mom].set(rho * ut * ut * inv_r)
+    return s.at[model.i_mom + 1].set(-rho * ur * ut * inv_r)
 
 
 class FluidState(eqx.Module):
@@ -177,6 +193,8 @@ class FluidSolver(eqx.Module):
             a0 = grid.face_areas(0)
             da = (a0[1:] - a0[:-1]) / vol
             dU = dU.at[model.i_mom].add(q[model.i_E] * da)
+            if grid.geometry == "polar":
+                dU = dU + polar_sources(model, q, da)
         if model.nm > 1:
             rho_k, _, p, alpha = model.split_prim(q)
             coef = model.divergence_coefficient(rho_k, alpha, p)
@@ -209,10 +227,7 @@ class FluidSolver(eqx.Module):
         c = self.model.sound_speed_prim(q)
         rate = 0.0
         for a in range(self.grid.ndim):
-            shape = [1] * self.grid.ndim
-            shape[a] = self.grid.shape[a]
-            h = self.grid.widths(a).reshape(shape)
-            rate = rate + (jnp.abs(q[self.model.i_mom + a]) + c) / h
+            rate = rate + (jnp.abs(q[self.model.i_mom + a]) + c) / self.grid.lengths(a)
         return rate
 
     def max_signal_rate(self, U):
