@@ -8,8 +8,10 @@ from .embedded import (
     embedded_geometry,
     embedded_rhs,
     mix,
+    polar_geometry,
     wall_pressure,
 )
+from .sectors import equivalent_radii, sector_areas
 
 __all__ = [
     "AddedMass",
@@ -21,7 +23,10 @@ __all__ = [
     "column_maps",
     "embedded_geometry",
     "embedded_rhs",
+    "equivalent_radii",
     "mix",
+    "polar_geometry",
+    "sector_areas",
     "station_areas",
     "wall_pressure",
 ]

@@ -46,6 +46,7 @@ import jax.numpy as jnp
 from jax import lax
 
 from ..fluid.boundary import pad, padded_metrics
+from ..fluid.solver import polar_sources
 
 __all__ = [
     "ColumnBody",
@@ -55,6 +56,7 @@ __all__ = [
     "embedded_rhs",
     "mix",
     "mix_increment",
+    "polar_geometry",
     "wall_pressure",
 ]
 
@@ -104,6 +106,16 @@ class EmbeddedGeometry(eqx.Module):
     R: jax.Array
     cap_area: jax.Array
     cap_dir: jax.Array
+    ap_t: jax.Array | None = None
+    blk_tlo: jax.Array | None = None
+    blk_thi: jax.Array | None = None
+
+    @property
+    def apertures(self):
+        """The face apertures, one array per grid axis."""
+        if self.ap_t is None:
+            return (self.ap_r, self.ap_z)
+        return (self.ap_r, self.ap_t, self.ap_z)
 
 
 def embedded_geometry(grid, body) -> EmbeddedGeometry:
@@ -114,7 +126,10 @@ def embedded_geometry(grid, body) -> EmbeddedGeometry:
     ``1 - ell_j c_ij`` with ``c_ij`` the part of its ring inside ``R_j``; its radial faces
     inside ``R_j`` are closed over ``ell_j``; an axial face is closed up to the largest
     radius of the columns whose body reaches it; an end cap inside a column is an axial
-    wall over ``r < R_j``. With no gaps this is the plain staircase of columns."""
+    wall over ``r < R_j``. With no gaps this is the plain staircase of columns. On a 3D
+    polar grid, see :func:`polar_geometry`."""
+    if grid.geometry == "polar":
+        return polar_geometry(grid, body)
     b = as_body(body)
     R = b.R
     r = grid.nodes[0]
@@ -152,6 +167,70 @@ def embedded_geometry(grid, body) -> EmbeddedGeometry:
     return EmbeddedGeometry(phi, ap_r, ap_z, blk_lo, blk_hi, wall_area, cut, R, cap_area, cap_dir)
 
 
+def polar_geometry(grid, body) -> EmbeddedGeometry:
+    """Cut-cell geometry on a 3D polar grid ``(r, θ, z)`` of a body that is, in each sector
+    column ``(θ_k, z_j)``, the cylinder sector ``r < R_kj`` (`body` a :class:`ColumnBody`
+    whose fields are ``(nθ, nz)``, or the radii alone).
+
+    Each sector column is the axisymmetric column of :func:`embedded_geometry` (per radian),
+    scaled by its angle ``Δθ_k``. The θ face between sectors ``k-1`` and ``k`` is a flat
+    strip, closed up to the larger of their radii (over the axial fraction the bodies span);
+    the part a cell's fluid touches beyond its own body is a step wall, the θ analogue of the
+    axial staircase. The θ axis is periodic (the neighbour of the first sector is the last)
+    if it spans 2π, else its end faces are symmetry planes (the neighbour is the sector
+    itself)."""
+    b = as_body(body)
+    nodes_rz = (grid.nodes[0], grid.nodes[2])
+    from ..grid import Grid
+
+    g2 = Grid(nodes_rz, "axisymmetric")
+    gmap = jax.vmap(lambda R, lo, hi: embedded_geometry(g2, ColumnBody(R, lo, hi)))
+    shp = jnp.shape(b.R)
+    col = gmap(b.R, jnp.broadcast_to(b.g_lo, shp), jnp.broadcast_to(b.g_hi, shp))
+    dth = grid.widths(1)
+    sec = lambda a: jnp.moveaxis(a, 0, 1)  # (nθ, nr, ...) -> (nr, nθ, ...)
+    R = b.R
+    has = R > 0
+    ell = jnp.where(has, 1.0 - jnp.broadcast_to(b.g_lo, shp) - jnp.broadcast_to(b.g_hi, shp), 0)
+    th = grid.nodes[1]
+    periodic = jnp.abs(th[-1] - th[0] - 2 * jnp.pi) < 1e-6
+    prev = lambda a, first: jnp.concatenate([first, a[:-1]], axis=0)
+    R_prev = jnp.where(periodic, prev(R, R[-1:]), prev(R, R[:1]))
+    e_prev = jnp.where(periodic, prev(ell, ell[-1:]), prev(ell, ell[:1]))
+    # face k between sectors k-1 and k; face nθ is face 0 (periodic) or the end's mirror
+    R_face = jnp.maximum(R_prev, R)
+    e_face = jnp.maximum(e_prev, ell)
+    R_face = jnp.concatenate([R_face, jnp.where(periodic, R_face[:1], R[-1:])], axis=0)
+    e_face = jnp.concatenate([e_face, jnp.where(periodic, e_face[:1], ell[-1:])], axis=0)
+    r = grid.nodes[0]
+    rm, rp = r[:-1, None, None], r[1:, None, None]
+
+    def lin(Rc):  # the part of a θ face [r-, r+] below Rc
+        return (jnp.clip(Rc[None], rm, rp) - rm) / (rp - rm)
+
+    closed_face = e_face[None] * lin(R_face)
+    own = ell[None] * lin(R)
+    ap_t = 1.0 - closed_face
+    blk_tlo = jnp.maximum(closed_face[:, :-1] - own, 0.0)
+    blk_thi = jnp.maximum(closed_face[:, 1:] - own, 0.0)
+    per_rad = dth[None, :, None]
+    return EmbeddedGeometry(
+        phi=sec(col.phi),
+        ap_r=sec(col.ap_r),
+        ap_z=sec(col.ap_z),
+        blk_lo=sec(col.blk_lo),
+        blk_hi=sec(col.blk_hi),
+        wall_area=sec(col.wall_area) * per_rad,
+        cut=sec(col.cut),
+        R=R,
+        cap_area=sec(col.cap_area) * per_rad,
+        cap_dir=col.cap_dir,
+        ap_t=ap_t,
+        blk_tlo=blk_tlo,
+        blk_thi=blk_thi,
+    )
+
+
 def _cutoff(model):
     return jnp.max(jnp.stack([jnp.asarray(m.p_cut) for m in model.materials]))
 
@@ -181,7 +260,7 @@ def ghost_fill(model, q, geo, w):
     iu = model.i_mom
     qc = qc.at[iu].set(2.0 * w - qc[iu])
     inside = geo.phi <= 0.0
-    return jnp.where(inside[None], qc[:, None, :], q)
+    return jnp.where(inside[None], qc[:, None], q)
 
 
 def cap_velocity(geo: EmbeddedGeometry, w_cap):
@@ -197,22 +276,24 @@ def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w, w_cap=(0.0, 0.0), outer
     power the moving walls put into the fluid (both W per radian). With `outer`, also the
     fluxes through the domain's outer radial face ``(n_var, n_z)`` (per radian, outward).
 
-    `solver` is a 2D axisymmetric :class:`~jaximplode.fluid.solver.FluidSolver`; `w` the
-    radial wall velocity of each column (m/s, along +r); `w_cap` the axial velocities of the
-    low and high end caps (m/s, along +z), walls inside their columns.
+    `solver` is a 2D axisymmetric :class:`~jaximplode.fluid.solver.FluidSolver` (amounts
+    per radian) or a 3D polar one (physical amounts, with ``(nθ, nz)`` sector columns); `w`
+    the radial wall velocity of each column (m/s, along +r); `w_cap` the axial velocities of
+    the low and high end caps (m/s, along +z), walls inside their columns.
     """
     model, grid = solver.model, solver.grid
+    nd = grid.ndim
     q = model.cons_to_prim(U)
     q = ghost_fill(model, q, geo, w)
     dQ = jnp.zeros_like(U)
     e_in = jnp.zeros((), U.dtype)
-    aps = (geo.ap_r, geo.ap_z)
-    for a in range(2):
+    aps = geo.apertures
+    for a in range(nd):
         ax = a + 1
         n = grid.shape[a]
         qp = pad(model, q, ax, solver.boundaries[a], t)
         xc, h = padded_metrics(grid.nodes[a])
-        bshape = [1, 1, 1]
+        bshape = [1] * (nd + 1)
         bshape[ax] = n + 4
         wL, wR = solver.reconstruction(
             model.to_partial(qp), xc.reshape(bshape), h.reshape(bshape), ax
@@ -228,26 +309,36 @@ def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w, w_cap=(0.0, 0.0), outer
             - lax.index_in_dim(AF[model.i_E], n, axis=a, keepdims=False)
         )
         dQ = dQ - (lax.slice_in_dim(AF, 1, n + 1, axis=ax) - lax.slice_in_dim(AF, 0, n, axis=ax))
-    iu, iv, iE = model.i_mom, model.i_mom + 1, model.i_E
+    iu, iv, iE = model.i_mom, model.i_mom + nd - 1, model.i_E
     p = q[iE]
     a0 = grid.face_areas(0) * geo.ap_r
     dQ = dQ.at[iu].add(p * (a0[1:] - a0[:-1] - geo.wall_area))
+    if geo.ap_t is not None:
+        full = grid.face_areas(0)
+        vol = grid.volumes()
+        dQ = dQ + polar_sources(model, q, (full[1:] - full[:-1]) / vol) * (vol * geo.phi)[None]
+        # the θ staircase's step walls, at rest along θ (they move radially)
+        it = model.i_mom + 1
+        at = grid.face_areas(1)
+        pt_hi = wall_pressure(model, q, 0.0, -q[it])
+        pt_lo = wall_pressure(model, q, 0.0, q[it])
+        dQ = dQ.at[it].add(-pt_hi * geo.blk_thi * at + pt_lo * geo.blk_tlo * at)
     # the moving wall of each column: pressure force and its work, no mass
     qc = cut_state(q, geo)
-    pw = wall_pressure(model, qc, w, qc[iu])[None, :]
+    pw = wall_pressure(model, qc, w, qc[iu])[None]
     dQ = dQ.at[iu].add(pw * geo.wall_area)
-    dQ = dQ.at[iE].add(pw * w[None, :] * geo.wall_area)
-    power = jnp.sum(pw * w[None, :] * geo.wall_area)
+    dQ = dQ.at[iE].add(pw * w[None] * geo.wall_area)
+    power = jnp.sum(pw * w[None] * geo.wall_area)
     # the end caps inside their columns: axial walls moving at w_cap, normal n = cap_dir
     # into the fluid, each cell's wall Riemann problem with its own state
-    n = geo.cap_dir[None, :]
-    wn = n * cap_velocity(geo, w_cap)[None, :]
+    n = geo.cap_dir[None]
+    wn = n * cap_velocity(geo, w_cap)[None]
     pc = wall_pressure(model, q, wn, n * q[iv])
     dQ = dQ.at[iv].add(n * pc * geo.cap_area)
     dQ = dQ.at[iE].add(pc * wn * geo.cap_area)
     power = power + jnp.sum(pc * wn * geo.cap_area)
     # step walls (the staircase between columns, caps on a face), at rest along z
-    az = grid.face_areas(1)
+    az = grid.face_areas(nd - 1)
     # a wall on a cell's high face has its fluid-side normal along -z, and vice versa
     p_hi = wall_pressure(model, q, 0.0, -q[iv])
     p_lo = wall_pressure(model, q, 0.0, q[iv])
@@ -272,7 +363,7 @@ def _to_prev(a):
 
 
 def _mix_masks(geo, phi_mix):
-    cdir = geo.cap_dir[None, :]
+    cdir = geo.cap_dir[None]
     small = geo.phi < phi_mix
     to_hi = small & (cdir > 0)
     to_lo = small & (cdir < 0)
@@ -304,10 +395,11 @@ def _mix(grid, geo, Q, phi_mix):
     Vp = jnp.sum(jnp.where(pool, Va, 0.0), axis=0)
     # a column the body closes completely has no fluid: its cells hold the domain's mean
     # state, admissible and finite, which no open face ever sees
-    U_mean = jnp.sum(Q, axis=(1, 2)) / jnp.sum(vol)
-    Up = jnp.where(Vp[None] > 0, Qp / jnp.where(Vp > 0, Vp, 1.0)[None], U_mean[:, None])
+    U_mean = jnp.sum(Q, axis=tuple(range(1, Q.ndim))) / jnp.sum(vol)
+    U_mean = U_mean.reshape((-1,) + (1,) * (Qp.ndim - 1))
+    Up = jnp.where(Vp[None] > 0, Qp / jnp.where(Vp > 0, Vp, 1.0)[None], U_mean)
     safe = jnp.where(Va > 0, Va, 1.0)
-    U = jnp.where(pool[None], Up[:, None, :], Qa / safe[None])
+    U = jnp.where(pool[None], Up[:, None], Qa / safe[None])
     U = jnp.where(to_hi[None], _to_prev(U), U)
     U = jnp.where(to_lo[None], _to_next(U), U)
     return U, U * vol[None], (vol, to_hi, to_lo, pool)
