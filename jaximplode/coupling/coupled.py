@@ -468,7 +468,6 @@ class CoupledSolver(eqx.Module):
         dt = jnp.maximum(jnp.minimum(dt_c, t1 - fs.t), 0.0)
         active = (fs.result == RC.OK) & (dt > 0)
         dt = jnp.where(active, dt, 0.0)
-        safe_dt = jnp.where(dt > 0, dt, 1.0)
         R0, t = st.R, fs.t
         # the shell under the fluid's incoming characteristic J, its own impedance implicit;
         # then the fluid with the swept geometry (sub-iterating this pair changed nothing
@@ -476,13 +475,7 @@ class CoupledSolver(eqx.Module):
         J, Z = self.shell_load(U, st.R, st.w)
         sh, x_lo = self._advance_shell(st.shell, J, Z, dt, st.x_lo)
         R1 = self.radii(sh.x)
-        # w = (R1 - R0) / dt, from the area change of the precise displacement (the
-        # difference of the two rounded radii is quantised in float32)
-        d = (sh.x - st.shell.x) + (x_lo - st.x_lo)
-        dA = self.W_col @ station_area_change(st.shell.x, d)
-        R_sum = R0 + R1
-        ok_w = (dt > 0) & (R_sum > 0)
-        w = jnp.where(ok_w, dA / (jnp.pi * jnp.where(ok_w, R_sum, 1.0) * safe_dt), 0.0)
+        w = self._wall_velocity(st.shell.x, (sh.x - st.shell.x) + (x_lo - st.x_lo), R0, R1, dt)
         # the elastic confinement first, under its face pressure of the last step; the
         # fluid then sees its new velocity on the outer face
         xi1, v1 = st.conf_xi, st.conf_v
@@ -537,6 +530,16 @@ class CoupledSolver(eqx.Module):
             vessel_work=keep(st.vessel_work + d_ves, st.vessel_work),
             x_lo=keep(x_lo, st.x_lo),
         )
+
+    def _wall_velocity(self, x0, d, R0, R1, dt):
+        """Radial wall velocity (m/s) of each column, ``(R1 - R0) / dt``, from the area
+        change of the precise displacement `d` (m) from positions `x0` (the difference of
+        the two rounded radii is quantised in float32)."""
+        dA = self.W_col @ station_area_change(x0, d)
+        R_sum = R0 + R1
+        ok_w = (dt > 0) & (R_sum > 0)
+        safe_dt = jnp.where(dt > 0, dt, 1.0)
+        return jnp.where(ok_w, dA / (jnp.pi * jnp.where(ok_w, R_sum, 1.0) * safe_dt), 0.0)
 
     def _wall_energy(self, st):
         """Kinetic + strain energy (J) of the elastic confinement (0 if rigid)."""
@@ -609,7 +612,9 @@ class CoupledSolver(eqx.Module):
             ),
             "r_max": jnp.max(r_mid),
             "max_speed": jnp.sqrt(jnp.max(speed2)),
-            "wall_pressure_mid": p_col[jnp.argmax(jnp.abs(self.W_row[shell.n_z // 2]))],
+            "wall_pressure_mid": jnp.mean(
+                p_col[..., jnp.argmax(jnp.abs(self.W_row[shell.n_z // 2]))]
+            ),
             "min_pressure": jnp.min(jnp.where(geo.phi > 0, q[m.i_E], jnp.inf)),
         }
 
