@@ -183,7 +183,21 @@ def _plot_fields(out: RunOutput, outdir: pathlib.Path) -> pathlib.Path | None:
         return _plot_fields_1d(fields, names[0], values[0], outdir)
     if len(names) == 2:
         return _plot_fields_2d(fields, names, values, outdir)
-    return None  # no snapshots, or 3D: no plot
+    if names == ["r", "theta", "z"]:
+        # a polar grid (mode (a)): the r-z half-plane of the first sector, the sensors'
+        return _plot_fields_2d(_first_sector(fields), ["r", "z"], [values[0], values[2]], outdir)
+    return None  # no snapshots, or 3D Cartesian: no plot
+
+
+def _first_sector(fields: dict) -> dict:
+    """A polar snapshot set cut to its first θ sector (arrays ``(snap, r, θ, z)``)."""
+    out = dict(fields)
+    for key in ("pressure", "density"):
+        if key in fields:
+            out[key] = np.asarray(fields[key])[:, :, 0]
+    vf = fields.get("volume_fraction") or {}
+    out["volume_fraction"] = {k: np.asarray(v)[:, :, 0] for k, v in vf.items()}
+    return out
 
 
 def implosion_markers(t, p, t_collapse, drop=0.5):
@@ -256,6 +270,8 @@ def _plot_implosion(out: RunOutput, outdir: pathlib.Path) -> pathlib.Path | None
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=7)
     f = out.fields
+    if f and "theta" in (f.get("coords") or {}):
+        f = _first_sector(f)
     if f and "pressure" in f:
         r, z = (np.asarray(f["coords"][a], dtype=np.float64) for a in ("r", "z"))
         pr = np.asarray(f["pressure"][-1], dtype=np.float64)

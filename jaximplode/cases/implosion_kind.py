@@ -82,6 +82,8 @@ IMPLOSION_DEFAULTS: dict = {
         "phi_mix": 0.5,
         "shell_substeps": 0,
         "shell_safety": 0.8,
+        "fluid": "axisymmetric",
+        "sectors": 16,
     },
     "numerics": {"cfl": 0.5, "reconstruction": "muscl", "limiter": "van-leer", "block_steps": 200},
     "run": {"t_end": 0.006, "snapshots": 6, "deflection": 0.1, "max_steps": 2_000_000},
@@ -266,6 +268,14 @@ def validate(case):
     pm = float(case["coupling"]["phi_mix"])
     if not 0 < pm <= 1:
         raise InputError("coupling.phi_mix", pm, "in (0, 1]")
+    mode = case["coupling"]["fluid"]
+    if mode not in ("axisymmetric", "3d"):
+        raise InputError("coupling.fluid", mode, '"axisymmetric" (mode (b)) or "3d" (mode (a))')
+    ns = case["coupling"]["sectors"]
+    if isinstance(ns, bool) or not isinstance(ns, int) or not 4 <= ns <= 512:
+        raise InputError("coupling.sectors", ns, "an integer in [4, 512]")
+    if mode == "3d" and st["kind"] == "semi-confined" and st["confinement_wall"] == "elastic":
+        raise InputError("setup.confinement_wall", "elastic", '"rigid" with coupling.fluid = "3d"')
     rn, zn, za, zb = fluid_nodes(case)
     for name, pos in sensor_table(case).items():
         f = f"sensors.{name}"
@@ -682,6 +692,16 @@ def run(case, *, dtype="float32", progress=False, log=None) -> RunOutput:
     p_hold = float(pred.collapse_pressure_absolute)
     sp = pred.state_at_peak
     cs, st0, sensors = build_coupled(case, dtype, sp.x, sp.hist, p_hold)
+    if case["coupling"]["fluid"] == "3d":
+        from ..coupling.coupled_polar import to_polar
+
+        cs, st0, sensors = to_polar(cs, st0, int(case["coupling"]["sectors"]), sensors)
+        if log:
+            log(
+                "coupling.fluid = 3d (mode (a)) is experimental: its lobe added mass is "
+                "measured too large at CPU resolutions (README, section Mode (a))"
+            )
+    info["fluid_mode"] = case["coupling"]["fluid"]
     r = case["run"]
     t_end = float(r["t_end"])
     snaps = [t_end * (i + 1) / int(r["snapshots"]) for i in range(int(r["snapshots"]))]
@@ -775,7 +795,9 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
             "coords": {a: np.asarray(g.centres(i)) for i, a in enumerate(g.axis_names)},
             "density": np.where(phis > 0, Q[:, 0], np.nan),
             "pressure": np.where(phis > 0, Q[:, m.i_E], np.nan),
-            "velocity": np.moveaxis(np.where(phis[:, None] > 0, Q[:, 1:3], np.nan), 1, -1),
+            "velocity": np.moveaxis(
+                np.where(phis[:, None] > 0, Q[:, 1 : 1 + g.ndim], np.nan), 1, -1
+            ),
             "volume_fraction": {"water": phis},
         }
         shell = {"time": ts, "positions": X, "thickness": np.asarray(cs.shell.thickness)}

@@ -33,6 +33,10 @@ from .helpers import implosion_case
         (("calibration.max_iterations=0",), "calibration.max_iterations"),
         (("calibration.max_iterations=2.5",), "calibration.max_iterations"),
         (("setup.confinement_wall=glass",), "setup.confinement_wall"),
+        (("coupling.fluid=2d",), "coupling.fluid"),
+        (("coupling.fluid=3d", "coupling.sectors=2"), "coupling.sectors"),
+        (("coupling.sectors=16.5",), "coupling.sectors"),
+        (("coupling.fluid=3d", "setup.confinement_wall=elastic"), "setup.confinement_wall"),
         (
             ("setup.confinement_wall=elastic", "setup.confinement_thickness=0"),
             "setup.confinement_thickness",
