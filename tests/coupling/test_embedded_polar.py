@@ -171,9 +171,8 @@ def exact_added_mass(n, kR, R):
     strict=True,
     reason="target missed: the fluid's mode-2 added mass is 12.5 % above the exact value "
     "with 10 cells across R (10.6 % with 20 cells; 13.0 % with 96 sectors instead of 48): "
-    "the cut cell's wall Riemann pressure p + rho c (w - u) reads the near field's "
-    "velocity lag of the cut cell behind the wall as a compression; the cut cell's own "
-    "pressure gives 1.027 (benchmarks/lobe_added_mass.py, README section Mode (a))",
+    "the cause is not found (benchmarks/lobe_added_mass.py splits the wall pressure into "
+    "the cut cell's pressure and rho c times its velocity lag: README section Mode (a))",
 )
 @pytest.mark.parametrize("n", [2, 3])
 def test_lobe_mode_meets_the_added_mass_of_potential_flow(n):
