@@ -33,7 +33,7 @@ import numpy as np  # noqa: E402
 from scipy import optimize, special  # noqa: E402
 
 from jaximplode.coupling import embedded_geometry, mix  # noqa: E402
-from jaximplode.coupling.coupled import CoupledSolver  # noqa: E402
+from jaximplode.coupling.coupled import advance_embedded  # noqa: E402
 from jaximplode.coupling.embedded import cut_state  # noqa: E402
 from jaximplode.eos import MieGruneisen  # noqa: E402
 from jaximplode.fluid import boundary as B  # noqa: E402
@@ -42,16 +42,6 @@ from jaximplode.fluid.solver import FluidSolver  # noqa: E402
 from jaximplode.grid import Grid, progressive_nodes, uniform_nodes  # noqa: E402
 
 RHO, C, R0, P0 = 1000.0, 1490.0, 0.0205, 1.0e6
-
-
-class _Holder:
-    phi_mix = 0.5
-
-    def __init__(self, fluid):
-        self.fluid = fluid
-
-    def geometry(self, R):
-        return embedded_geometry(self.fluid.grid, R)
 
 
 def main():
@@ -90,9 +80,7 @@ def main():
     @jax.jit
     def step(U, t):
         b0, b1 = Rt(t), Rt(t + dt)
-        Un, p_bar, _, _ = CoupledSolver._advance_fluid(
-            _Holder(fl), U, t, b0, b1, (b1 - b0) / dt, dt
-        )
+        Un, p_bar, _, _ = advance_embedded(fl, U, t, b0, b1, (b1 - b0) / dt, dt)
         qc = cut_state(fl.model.cons_to_prim(U), embedded_geometry(grid, b0))
         return Un, p_bar, qc[4], qc[1]
 

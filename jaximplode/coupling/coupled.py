@@ -56,6 +56,8 @@ from .embedded import (
 __all__ = [
     "CoupledSolver",
     "CoupledState",
+    "advance_embedded",
+    "area_load_force",
     "station_areas",
     "station_area_change",
     "column_maps",
@@ -243,15 +245,21 @@ class StationLoad(eqx.Module):
         return -jax.grad(lambda y: jnp.sum(P * station_areas(model, y)))(x)
 
     def force(self, model, x):
-        def work(y):
-            _, c0, cn = model.face_volumes(y)
-            return (
-                jnp.sum(self.P * station_areas(model, y))
-                + self.p_cap[0] * c0
-                + (self.p_cap[1] * cn)
-            )
+        return area_load_force(
+            model, x, lambda y: jnp.sum(self.P * station_areas(model, y)), self.p_cap
+        )
 
-        return -jax.grad(work)(x)
+
+def area_load_force(model, x, area_work, p_cap):
+    """Nodal forces (N) ``-d/dx [area_work(x) + p_cap[0] V_0(x) + p_cap[1] V_n(x)]``: a
+    generalized-pressure work on the shell's areas (J) plus the cap pressures `p_cap` (Pa)
+    on the caps' swept volumes."""
+
+    def work(y):
+        _, c0, cn = model.face_volumes(y)
+        return area_work(y) + p_cap[0] * c0 + (p_cap[1] * cn)
+
+    return -jax.grad(work)(x)
 
 
 class CoupledState(eqx.Module):
@@ -414,52 +422,8 @@ class CoupledSolver(eqx.Module):
         return StationLoad(P, p_cap, p_mean, self.W_col, dz, p_col, Z_col)
 
     def _advance_fluid(self, U, t, b0, b1, w, dt, w_cap=(0.0, 0.0), bh=None, outer=False):
-        """SSP-RK3 on the extensive amounts with the geometry at the stage times (bodies
-        `b0`, `b1` and `bh` at the step's start, end and middle, by default the mean of the
-        two). Returns the new cell averages, the stage-weighted wall pressure of each column
-        (Pa), the new geometry and ``(boundary inflow power, wall power)`` (W), the rates by
-        which the step changes the fluid's total energy; with `outer`, also the
-        stage-weighted fluxes through the outer radial face ``(n_var, n_z)`` (per second,
-        per radian, outward)."""
-        F, grid = self.fluid, self.fluid.grid
-        m = F.model
-        b0, b1 = as_body(b0), as_body(b1)
-        if bh is None:
-            bh = jax.tree.map(lambda a, b: 0.5 * (a + b), b0, b1)
-        g0, g1, gh = self.geometry(b0), self.geometry(b1), self.geometry(bh)
-        vol0 = grid.volumes() * g0.phi
-        e_in, pw_in, f_out = [], [], []
-
-        def L(V, g, tt):
-            r = embedded_rhs(F, V, tt, g, w, w_cap, outer=outer)
-            e_in.append(r[1])
-            pw_in.append(r[2])
-            if outer:
-                f_out.append(r[3])
-            return r[0]
-
-        def p_wall(V, g):
-            qc = cut_state(m.cons_to_prim(V), g)
-            return wall_pressure(m, qc, w, qc[m.i_mom])
-
-        # SSP-RK3 on Q = Q0 + D in the increment form of jaximplode.fluid.solver.SSPRK3:
-        # Q1 = Q0 + D1, Q2 = 3 Q0 / 4 + (Q1 + dt L1) / 4, Q3 = Q0 / 3 + 2 (Q2 + dt L2) / 3
-        D1 = dt * L(U, g0, t)
-        U1, D1 = mix_increment(grid, g1, U, vol0, D1, self.phi_mix)
-        D2 = 0.25 * (D1 + dt * L(U1, g1, t + dt))
-        U2, D2 = mix_increment(grid, gh, U, vol0, D2, self.phi_mix)
-        D3 = (2.0 / 3.0) * (D2 + dt * L(U2, gh, t + 0.5 * dt))
-        Un, _ = mix_increment(grid, g1, U, vol0, D3, self.phi_mix)
-        # SSP-RK3's effective weights of its three stage operators: 1/6, 1/6, 2/3
-        pw = [p_wall(U, g0), p_wall(U1, g1), p_wall(U2, gh)]
-        p_bar = (pw[0] + pw[1] + 4.0 * pw[2]) / 6.0
-        power = (pw_in[0] + pw_in[1] + 4.0 * pw_in[2]) / 6.0
-        e_bar = (e_in[0] + e_in[1] + 4.0 * e_in[2]) / 6.0
-        af = grid.angular_factor
-        if outer:
-            fo = (f_out[0] + f_out[1] + 4.0 * f_out[2]) / 6.0
-            return Un, p_bar, g1, (af * e_bar, af * power), fo
-        return Un, p_bar, g1, (af * e_bar, af * power)
+        """:func:`advance_embedded` with this solver's fluid and mixing threshold."""
+        return advance_embedded(self.fluid, U, t, b0, b1, w, dt, w_cap, bh, outer, self.phi_mix)
 
     def step(self, st: CoupledState, t1) -> CoupledState:
         fs = st.fluid
@@ -617,6 +581,60 @@ class CoupledSolver(eqx.Module):
             ),
             "min_pressure": jnp.min(jnp.where(geo.phi > 0, q[m.i_E], jnp.inf)),
         }
+
+
+def advance_embedded(
+    fluid, U, t, b0, b1, w, dt, w_cap=(0.0, 0.0), bh=None, outer=False, phi_mix=0.5
+):
+    """One step of the fluid around a moving embedded body (no shell), on `fluid` (a
+    :class:`~jaximplode.fluid.solver.FluidSolver`, axisymmetric or polar) with the mixing
+    threshold `phi_mix`: SSP-RK3 on the extensive amounts with the geometry at the stage
+    times (bodies `b0`, `b1` and `bh` at the step's start, end and middle, by default the
+    mean of the two). Returns the new cell averages, the stage-weighted wall pressure of each column
+    (Pa), the new geometry and ``(boundary inflow power, wall power)`` (W), the rates by
+    which the step changes the fluid's total energy; with `outer`, also the
+    stage-weighted fluxes through the outer radial face ``(n_var, n_z)`` (per second,
+    per radian, outward)."""
+    F, grid = fluid, fluid.grid
+    m = F.model
+    b0, b1 = as_body(b0), as_body(b1)
+    if bh is None:
+        bh = jax.tree.map(lambda a, b: 0.5 * (a + b), b0, b1)
+    geometry = lambda b: embedded_geometry(grid, b)
+    g0, g1, gh = geometry(b0), geometry(b1), geometry(bh)
+    vol0 = grid.volumes() * g0.phi
+    e_in, pw_in, f_out = [], [], []
+
+    def L(V, g, tt):
+        r = embedded_rhs(F, V, tt, g, w, w_cap, outer=outer)
+        e_in.append(r[1])
+        pw_in.append(r[2])
+        if outer:
+            f_out.append(r[3])
+        return r[0]
+
+    def p_wall(V, g):
+        qc = cut_state(m.cons_to_prim(V), g)
+        return wall_pressure(m, qc, w, qc[m.i_mom])
+
+    # SSP-RK3 on Q = Q0 + D in the increment form of jaximplode.fluid.solver.SSPRK3:
+    # Q1 = Q0 + D1, Q2 = 3 Q0 / 4 + (Q1 + dt L1) / 4, Q3 = Q0 / 3 + 2 (Q2 + dt L2) / 3
+    D1 = dt * L(U, g0, t)
+    U1, D1 = mix_increment(grid, g1, U, vol0, D1, phi_mix)
+    D2 = 0.25 * (D1 + dt * L(U1, g1, t + dt))
+    U2, D2 = mix_increment(grid, gh, U, vol0, D2, phi_mix)
+    D3 = (2.0 / 3.0) * (D2 + dt * L(U2, gh, t + 0.5 * dt))
+    Un, _ = mix_increment(grid, g1, U, vol0, D3, phi_mix)
+    # SSP-RK3's effective weights of its three stage operators: 1/6, 1/6, 2/3
+    pw = [p_wall(U, g0), p_wall(U1, g1), p_wall(U2, gh)]
+    p_bar = (pw[0] + pw[1] + 4.0 * pw[2]) / 6.0
+    power = (pw_in[0] + pw_in[1] + 4.0 * pw_in[2]) / 6.0
+    e_bar = (e_in[0] + e_in[1] + 4.0 * e_in[2]) / 6.0
+    af = grid.angular_factor
+    if outer:
+        fo = (f_out[0] + f_out[1] + 4.0 * f_out[2]) / 6.0
+        return Un, p_bar, g1, (af * e_bar, af * power), fo
+    return Un, p_bar, g1, (af * e_bar, af * power)
 
 
 def block(cs: CoupledSolver, sensors, t1, n_steps: int):

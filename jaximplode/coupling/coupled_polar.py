@@ -35,7 +35,7 @@ from ..fluid.solver import FluidSolver
 from ..grid import Grid
 from ..shell.dynamics import ShellState, _forces
 from ..shell.model import ShellModel
-from .coupled import CoupledSolver, CoupledState
+from .coupled import CoupledSolver, CoupledState, area_load_force
 from .embedded import cut_state, wall_pressure
 from .sectors import equivalent_radii, sector_areas
 
@@ -57,12 +57,8 @@ class SectorLoad(eqx.Module):
         return self.p_mean
 
     def force(self, model, x):
-        def work(y):
-            _, c0, cn = model.face_volumes(y)
-            A = sector_areas(y[..., :2], self.theta_nodes)
-            return jnp.sum(self.P * A) + self.p_cap[0] * c0 + self.p_cap[1] * cn
-
-        return -jax.grad(work)(x)
+        work = lambda y: jnp.sum(self.P * sector_areas(y[..., :2], self.theta_nodes))
+        return area_load_force(model, x, work, self.p_cap)
 
 
 def sector_substep(model: ShellModel, s: ShellState, load, h, am, x_lo):

@@ -47,6 +47,7 @@ from jax import lax
 
 from ..fluid.boundary import pad, padded_metrics
 from ..fluid.solver import polar_sources
+from ..grid import Grid
 
 __all__ = [
     "ColumnBody",
@@ -180,10 +181,7 @@ def polar_geometry(grid, body) -> EmbeddedGeometry:
     if it spans 2π, else its end faces are symmetry planes (the neighbour is the sector
     itself)."""
     b = as_body(body)
-    nodes_rz = (grid.nodes[0], grid.nodes[2])
-    from ..grid import Grid
-
-    g2 = Grid(nodes_rz, "axisymmetric")
+    g2 = Grid((grid.nodes[0], grid.nodes[2]), "axisymmetric")
     gmap = jax.vmap(lambda R, lo, hi: embedded_geometry(g2, ColumnBody(R, lo, hi)))
     shp = jnp.shape(b.R)
     col = gmap(b.R, jnp.broadcast_to(b.g_lo, shp), jnp.broadcast_to(b.g_hi, shp))

@@ -141,11 +141,17 @@ def breathing():
     return case, cs, st, sens, model, s0, load, dt_s
 
 
-def test_breathing_frequency_matches_the_fluid_loaded_analytical_value(breathing):
+def breathing_frequencies(breathing, cs=None, st=None, sens=None):
+    """``(w0, w_an, w, n)``: the in-vacuo, analytical fluid-loaded and coupled breathing
+    frequencies (rad/s) and the coupled run's number of zero crossings, for the fixture's
+    coupled set-up or another one (`cs`, `st`, `sens`, e.g. mode (a)'s)."""
     from jaximplode.shell.dynamics import step as shell_step
 
-    case, cs, st, sens, model, s0, load, dt_s = breathing
-    e_r = np.asarray(cs.added_mass.e_r)
+    case, cs0, st0, sens0, model, s0, load, dt_s = breathing
+    cs = cs0 if cs is None else cs
+    st = st0 if st is None else st
+    sens = sens0 if sens is None else sens
+    e_r = np.asarray(cs0.added_mass.e_r)
     k = model.n_z // 2
     step = jax.jit(lambda s: shell_step(model, s, load, dt_s))
     s, ts, vs = s0, [], []
@@ -166,6 +172,13 @@ def test_breathing_frequency_matches_the_fluid_loaded_analytical_value(breathing
     tt = np.concatenate([h["t"] for h in hs])
     vv = np.concatenate([h["v_mid"] for h in hs])
     w, n = _frequency(tt, vv)
+    return w0, w_an, w, n
+
+
+def test_breathing_frequency_matches_the_fluid_loaded_analytical_value(breathing):
+    case = breathing[0]
+    R, t, L, Ro = IK._shell_geometry(case)
+    w0, w_an, w, n = breathing_frequencies(breathing)
     print(
         f"\nbreathing (E = 1 GPa tube, R = {R * 1e3:.2f} mm, L = {L} m, between "
         f"pressure-release planes): in vacuo "

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaximplode.coupling import embedded_geometry, mix
-from jaximplode.coupling.coupled import CoupledSolver
+from jaximplode.coupling.coupled import advance_embedded
 from jaximplode.coupling.embedded import ColumnBody
 
 from .helpers import water_at, water_solver
@@ -21,18 +21,7 @@ from .helpers import water_at, water_solver
 def _advance(cs_fluid, U, R0, R1, dt, t=0.0):
     """One SSP-RK3 step of the embedded fluid between body radii R0 -> R1 (m)."""
     w = (R1 - R0) / dt
-    # a CoupledSolver only for its fluid step (the shell is not used by _advance_fluid)
-    return CoupledSolver._advance_fluid(_Holder(cs_fluid), U, t, R0, R1, w, dt)
-
-
-class _Holder:
-    phi_mix = 0.5
-
-    def __init__(self, fluid):
-        self.fluid = fluid
-
-    def geometry(self, R):
-        return embedded_geometry(self.fluid.grid, R)
+    return advance_embedded(cs_fluid, U, t, R0, R1, w, dt)
 
 
 def _body(nz, rng, rmax):
@@ -165,7 +154,7 @@ def _advance_caps(fl, U, body, zc, t, dt):
     b0, bh, b1 = body(t), body(t + 0.5 * dt), body(t + dt)
     w = jnp.where((b0.R > 0) & (b1.R > 0), (b1.R - b0.R) / dt, 0.0)
     w_cap = (zc(t + dt) - zc(t)) / dt
-    return CoupledSolver._advance_fluid(_Holder(fl), U, t, b0, b1, w, dt, w_cap, bh)
+    return advance_embedded(fl, U, t, b0, b1, w, dt, w_cap, bh)
 
 
 def test_cap_geometry_is_the_cylinder_and_a_state_at_rest_stays_at_rest():

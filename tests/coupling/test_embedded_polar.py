@@ -22,7 +22,7 @@ import pytest
 from scipy import special
 
 from jaximplode.coupling import embedded_geometry, mix
-from jaximplode.coupling.coupled import CoupledSolver
+from jaximplode.coupling.coupled import advance_embedded
 from jaximplode.coupling.embedded import ColumnBody
 from jaximplode.eos import MieGruneisen
 from jaximplode.fluid import boundary as B
@@ -46,18 +46,8 @@ def water_at(fl, p):
     return fl.model.prim_to_cons(jnp.stack([z + RHO, z, z, z, z + p]))
 
 
-class _Holder:
-    phi_mix = 0.5
-
-    def __init__(self, fluid):
-        self.fluid = fluid
-
-    def geometry(self, R):
-        return embedded_geometry(self.fluid.grid, R)
-
-
 def _advance(fl, U, b0, b1, w, dt, t=0.0):
-    return CoupledSolver._advance_fluid(_Holder(fl), U, t, b0, b1, w, dt)
+    return advance_embedded(fl, U, t, b0, b1, w, dt)
 
 
 def _mixed(fl, geo, U):

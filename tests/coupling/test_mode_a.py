@@ -22,7 +22,7 @@ from jaximplode.fluid import boundary as B
 from jaximplode.shell.material import PlasticState
 
 from .helpers import implosion_case
-from .test_breathing import SETS, _analytical, _frequency
+from .test_breathing import SETS
 
 SMALL = (
     "setup.domain_radius=0.1",
@@ -101,30 +101,11 @@ def test_lobed_tube_in_a_closed_box_conserves_energy_and_moves_the_water_around(
 def test_breathing_frequency_in_mode_a():
     """``test_breathing.py``'s set-up on 8 sectors (measured 1.0097 of the analytical
     value; mode (b) 0.992); about 5 minutes."""
-    from jaximplode.shell.dynamics import step as shell_step
+    from .test_breathing import breathing, breathing_frequencies
 
-    from .test_breathing import breathing
-
-    case, cs, st, sens, model, s0, load, dt_s = breathing.__wrapped__()
+    setup = breathing.__wrapped__()
+    _, cs, st, sens = setup[:4]
     pcs, pst, psens = to_polar(cs, st, 8, sens)
-    e_r = np.asarray(cs.added_mass.e_r)
-    k = model.n_z // 2
-    step = jax.jit(lambda s: shell_step(model, s, load, dt_s))
-    s, ts, vs = s0, [], []
-    for _ in range(1500):
-        s = step(s)
-        ts.append(float(s.t))
-        vs.append(float(np.mean(np.sum(np.asarray(s.v)[:, k] * e_r[:, k], axis=-1))))
-    w0, _ = _frequency(np.array(ts), np.array(vs))
-    R, t, L, Ro = IK._shell_geometry(case)
-    w_an = _analytical(w0, float(model.material.rho) * t, R, None, L)
-    dt = float(pcs.time_step(pst.fluid.U, pst.R)[0])
-    n_steps = int(2.2 * 2 * np.pi / w_an / dt / 200 + 1) * 200
-    hs = []
-    for _ in range(n_steps // 200):
-        pst, h = advance(pcs, pst, jnp.asarray(1.0), psens, 200)
-        hs.append(jax.tree.map(np.asarray, h))
-    tt = np.concatenate([h["t"] for h in hs])
-    w, n = _frequency(tt, np.concatenate([h["v_mid"] for h in hs]))
+    w0, w_an, w, n = breathing_frequencies(setup, pcs, pst, psens)
     print(f"\nmode (a) breathing: analytical {w_an:.0f} rad/s, coupled {w:.0f} ({n} crossings)")
     assert abs(w / w_an - 1.0) < 0.05
