@@ -10,11 +10,30 @@ outgoing-wave value ``-(rho R / kR) Re[H_n(kR) / H_n'(kR)]``:
 
 Their quadrature part times ``rho c`` is the difference between the first two.
 
-    python benchmarks/lobe_added_mass.py [--n 2] [--cells 20] [--sectors 48]
+    python benchmarks/lobe_added_mass.py [--n 2] [--cells 20] [--sectors 48] [--kR 0.1]
+        [--riemann hllc|thornber|acoustic] [--wall riemann|cell|flux] [--amplitude 1e-4]
+
+The defaults are mode (a)'s scheme (``--riemann acoustic --wall flux``); ``--riemann hllc
+--wall riemann`` is mode (b)'s, which mode (a) used before. The switches locate the error
+(README section "Mode (a)"):
+
+- ``--riemann thornber``: HLLC on face states whose normal-velocity jump is scaled by
+  ``z = min(1, M)``, M the larger local Mach number (Thornber, Mosedale, Drikakis, Youngs &
+  Williams, J. Comput. Phys. 227, 2008, eq. 11), which removes the ``rho c du/2`` pressure
+  dissipation of a low-Mach flow; in water every flow is low-Mach, shocks included, so it
+  also halves the dissipation of acoustic fronts (the impulsive ``rho c w`` start gives
+  0.96 of theory, against the 2 % target);
+- ``--riemann acoustic``: :class:`~jaximplode.fluid.riemann.JumpScaledHLLC`, the same
+  scaling with ``z = min(1, |dp| / (rho c |du_n|))``: an acoustic simple wave or shock has
+  ``|dp| = rho c |du_n|`` and keeps plain HLLC, an incompressible near field has
+  ``|dp| << rho c |du_n|``;
+- ``--wall cell``: the moving wall takes the cut cell's own pressure, not the wall-Riemann
+  ``p + rho c (w - u)``; ``--wall flux``: ``u`` is the cut cell's volume outflow per unit
+  wall area and the θ step walls slip (mode (a)'s scheme with ``--riemann acoustic``).
 
 ``--cells`` counts the uniform radial cells over 0-40 mm (R0 = 20.5 mm). One JSON line goes
-to stdout and to ``benchmarks/results/lobe_added_mass.json``. Float64; about 30 s at 16
-cells and 16 sectors, and 200 s at 20 and 48.
+to stdout and to ``benchmarks/results/lobe_added_mass_<settings>.json``. Float64; about
+35 s at 16 cells and 16 sectors, and 200 s at 20 and 48 (2-core CPU).
 """
 
 from __future__ import annotations
@@ -38,6 +57,7 @@ from jaximplode.coupling.embedded import cut_state  # noqa: E402
 from jaximplode.eos import MieGruneisen  # noqa: E402
 from jaximplode.fluid import boundary as B  # noqa: E402
 from jaximplode.fluid.model import FluidModel  # noqa: E402
+from jaximplode.fluid.riemann import HLLC, JumpScaledHLLC  # noqa: E402
 from jaximplode.fluid.solver import FluidSolver  # noqa: E402
 from jaximplode.grid import Grid, progressive_nodes, uniform_nodes  # noqa: E402
 
@@ -51,6 +71,9 @@ def main():
     ap.add_argument("--sectors", type=int, default=48)
     ap.add_argument("--kR", type=float, default=0.1)
     ap.add_argument("--periods", type=float, default=2.0)
+    ap.add_argument("--amplitude", type=float, default=1e-4, help="lobe amplitude (m)")
+    ap.add_argument("--riemann", choices=("hllc", "thornber", "acoustic"), default="acoustic")
+    ap.add_argument("--wall", choices=("riemann", "cell", "flux"), default="flux")
     a = ap.parse_args()
     h0, r_out, n_out = 0.04 / a.cells, 0.4, 30
     ratio = optimize.brentq(lambda q: h0 * (q**n_out - 1) / (q - 1) - (r_out - 0.04), 1.0001, 2)
@@ -64,11 +87,17 @@ def main():
         (B.Periodic(), B.Periodic()),
         (B.Wall(), B.Wall()),
     )
-    fl = FluidSolver(FluidModel((water,), ("water",), 3), grid, bcs, cfl=0.5)
+    riemann = {
+        "hllc": HLLC(),
+        "thornber": JumpScaledHLLC("mach"),
+        "acoustic": JumpScaledHLLC("acoustic"),
+    }[a.riemann]
+    fl = FluidSolver(FluidModel((water,), ("water",), 3), grid, bcs, cfl=0.5, riemann=riemann)
+
     th = np.asarray(grid.centres(1))
     shape = jnp.asarray(np.cos(a.n * th)[:, None] * np.ones((1, 2)))
     om = a.kR * C / R0
-    amp = 1e-4
+    amp = a.amplitude
     Rt = lambda t: R0 + amp * (1 - jnp.cos(om * t)) * shape
     z = jnp.zeros(grid.shape)
     U = fl.model.prim_to_cons(jnp.stack([z + RHO, z, z, z, z + P0]))
@@ -80,7 +109,7 @@ def main():
     @jax.jit
     def step(U, t):
         b0, b1 = Rt(t), Rt(t + dt)
-        Un, p_bar, _, _ = advance_embedded(fl, U, t, b0, b1, (b1 - b0) / dt, dt)
+        Un, p_bar, _, _ = advance_embedded(fl, U, t, b0, b1, (b1 - b0) / dt, dt, wall_model=a.wall)
         qc = cut_state(fl.model.cons_to_prim(U), embedded_geometry(grid, b0))
         return Un, p_bar, qc[4], qc[1]
 
@@ -109,6 +138,9 @@ def main():
         "kR": a.kR,
         "cells_across_R": R0 / h0,
         "sectors": a.sectors,
+        "amplitude_m": amp,
+        "riemann": a.riemann,
+        "wall": a.wall,
         "steps": n_steps,
         "dt_s": dt,
         "wall_s": wall,
@@ -119,12 +151,16 @@ def main():
         "u_cut_over_w_in_phase": u_fit[0],
         "u_cut_over_w_quadrature": u_fit[1] * om,
         "rho_c_quadrature_kg_m2": -RHO * C * u_fit[1],
+        "damping_wall_riemann_Pa_s_m": c_star[1],
+        "damping_cut_cell_pressure_Pa_s_m": c_c[1],
     }
     line = json.dumps(out)
     print(line)
     res = pathlib.Path(__file__).resolve().parent / "results"
     res.mkdir(exist_ok=True)
-    (res / "lobe_added_mass.json").write_text(line + "\n")
+    tag = f"n{a.n}_{a.cells}c{a.sectors}s_kR{a.kR:g}_{a.riemann}_{a.wall}_a{amp:g}"
+    name = f"lobe_added_mass_{tag}.json"
+    (res / name).write_text(line + "\n")
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ from .fluid.reconstruction import Minmod as Minmod
 from .fluid.reconstruction import MonotonizedCentral as MonotonizedCentral
 from .fluid.reconstruction import VanLeer as VanLeer
 from .fluid.riemann import HLLC as HLLC
+from .fluid.riemann import JumpScaledHLLC as JumpScaledHLLC
 from .fluid.solver import SSPRK2 as SSPRK2
 from .fluid.solver import SSPRK3 as SSPRK3
 from .fluid.solver import FluidSolver as FluidSolver

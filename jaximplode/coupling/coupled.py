@@ -275,6 +275,10 @@ class CoupledState(eqx.Module):
 
     `x_lo` (m) is the low-order part of the shell's positions (``shell.x + x_lo`` the true
     ones) that the compensated position update of :func:`shell_substep` carries.
+
+    `p_wall` (Pa), with the ``"flux"`` wall model only (mode (a)): the wall pressure each
+    column's fluid took in the last step (stage-weighted), which loads the shell in the next
+    one; None otherwise.
     """
 
     fluid: FluidState
@@ -291,6 +295,7 @@ class CoupledState(eqx.Module):
     conf_work: jax.Array
     vessel_work: jax.Array
     x_lo: jax.Array
+    p_wall: jax.Array | None = None
 
 
 class CoupledSolver(eqx.Module):
@@ -302,7 +307,10 @@ class CoupledSolver(eqx.Module):
     :class:`AddedMass`; `n_sub` shell sub-steps per fluid step (static); `shell_safety`
     the shell's stable-step safety factor; `phi_mix` the mixing threshold (static);
     `confinement` an :class:`ElasticConfinement` for the fluid's outer radial face (a wall
-    whose normal velocity the fluid's boundary takes each step), or None for a rigid wall.
+    whose normal velocity the fluid's boundary takes each step), or None for a rigid wall;
+    `wall_model` (static) the moving wall's Riemann velocity, see
+    :func:`~jaximplode.coupling.embedded.embedded_rhs` (``"riemann"`` here; mode (a) uses
+    ``"flux"``, whose shell load is the fluid's wall pressure of the last step).
     """
 
     fluid: FluidSolver
@@ -315,6 +323,7 @@ class CoupledSolver(eqx.Module):
     n_sub: int = eqx.field(static=True, default=2)
     phi_mix: float = eqx.field(static=True, default=0.5)
     confinement: ElasticConfinement | None = None
+    wall_model: str = eqx.field(static=True, default="riemann")
 
     # -- geometry ----------------------------------------------------------------------
     def radii(self, x):
@@ -359,6 +368,7 @@ class CoupledSolver(eqx.Module):
             z,
             z,
             jnp.zeros_like(shell_state.x) if x_lo is None else x_lo,
+            self.wall_pressures(U, R, jnp.zeros_like(R))[0] if self.wall_model == "flux" else None,
         )
 
     def wall_pressures(self, U, R, w):
@@ -423,7 +433,9 @@ class CoupledSolver(eqx.Module):
 
     def _advance_fluid(self, U, t, b0, b1, w, dt, w_cap=(0.0, 0.0), bh=None, outer=False):
         """:func:`advance_embedded` with this solver's fluid and mixing threshold."""
-        return advance_embedded(self.fluid, U, t, b0, b1, w, dt, w_cap, bh, outer, self.phi_mix)
+        return advance_embedded(
+            self.fluid, U, t, b0, b1, w, dt, w_cap, bh, outer, self.phi_mix, self.wall_model
+        )
 
     def step(self, st: CoupledState, t1) -> CoupledState:
         fs = st.fluid
@@ -436,7 +448,10 @@ class CoupledSolver(eqx.Module):
         # the shell under the fluid's incoming characteristic J, its own impedance implicit;
         # then the fluid with the swept geometry (sub-iterating this pair changed nothing
         # measurable once both sides exchange work-conjugate loads, so there is one pass)
-        J, Z = self.shell_load(U, st.R, st.w)
+        if st.p_wall is None:
+            J, Z = self.shell_load(U, st.R, st.w)
+        else:
+            J, Z = st.p_wall, jnp.zeros_like(st.p_wall)
         sh, x_lo = self._advance_shell(st.shell, J, Z, dt, st.x_lo)
         R1 = self.radii(sh.x)
         w = self._wall_velocity(st.shell.x, (sh.x - st.shell.x) + (x_lo - st.x_lo), R0, R1, dt)
@@ -445,14 +460,14 @@ class CoupledSolver(eqx.Module):
         xi1, v1 = st.conf_xi, st.conf_v
         if self.confinement is None:
             # the rigid wall's step is the plain one, with no outer-face fluxes to carry
-            Un, _, g1, (e_bar, p_wall_power) = self._advance_fluid(U, t, R0, R1, w, dt)
+            Un, p_bar, g1, (e_bar, p_wall_power) = self._advance_fluid(U, t, R0, R1, w, dt)
             p_face, d_flux, d_mass, d_work, d_ves = st.conf_p, 0.0, 0.0, 0.0, 0.0
         else:
             p_out = self.fluid.boundaries[1][1].pressure_at(t)
             xi1, v1 = self.confinement.advance(st.conf_xi, st.conf_v, st.conf_p, p_out, dt)
             # the outer face's Wall takes the rings' velocity as is (no dtype conversion)
             cs = eqx.tree_at(lambda c: c.fluid.boundaries[0][1].velocity, self, v1)
-            Un, _, g1, (e_bar, p_wall_power), fo = cs._advance_fluid(
+            Un, p_bar, g1, (e_bar, p_wall_power), fo = cs._advance_fluid(
                 U, t, R0, R1, w, dt, outer=True
             )
             m = self.fluid.model
@@ -493,6 +508,7 @@ class CoupledSolver(eqx.Module):
             conf_work=keep(st.conf_work + d_work, st.conf_work),
             vessel_work=keep(st.vessel_work + d_ves, st.vessel_work),
             x_lo=keep(x_lo, st.x_lo),
+            p_wall=None if st.p_wall is None else keep(p_bar, st.p_wall),
         )
 
     def _wall_velocity(self, x0, d, R0, R1, dt):
@@ -543,7 +559,7 @@ class CoupledSolver(eqx.Module):
         c = jnp.mean(xs[:, :2], axis=0)
         r_mid = jnp.sqrt(jnp.sum((xs[:, :2] - c) ** 2, axis=-1))
         f_c, _ = shell.contact_force(sh.x) if shell.contact else (jnp.zeros_like(sh.x), 0.0)
-        p_col, _ = self.wall_pressures(U, st.R, st.w)
+        p_col = self.wall_pressures(U, st.R, st.w)[0] if st.p_wall is None else st.p_wall
         return {
             "t": st.fluid.t,
             "sensors": sensors.sample(g, q[m.i_E]),
@@ -584,7 +600,18 @@ class CoupledSolver(eqx.Module):
 
 
 def advance_embedded(
-    fluid, U, t, b0, b1, w, dt, w_cap=(0.0, 0.0), bh=None, outer=False, phi_mix=0.5
+    fluid,
+    U,
+    t,
+    b0,
+    b1,
+    w,
+    dt,
+    w_cap=(0.0, 0.0),
+    bh=None,
+    outer=False,
+    phi_mix=0.5,
+    wall_model="riemann",
 ):
     """One step of the fluid around a moving embedded body (no shell), on `fluid` (a
     :class:`~jaximplode.fluid.solver.FluidSolver`, axisymmetric or polar) with the mixing
@@ -594,7 +621,8 @@ def advance_embedded(
     (Pa), the new geometry and ``(boundary inflow power, wall power)`` (W), the rates by
     which the step changes the fluid's total energy; with `outer`, also the
     stage-weighted fluxes through the outer radial face ``(n_var, n_z)`` (per second,
-    per radian, outward)."""
+    per radian, outward). `wall_model`: see
+    :func:`~jaximplode.coupling.embedded.embedded_rhs`."""
     F, grid = fluid, fluid.grid
     m = F.model
     b0, b1 = as_body(b0), as_body(b1)
@@ -603,19 +631,20 @@ def advance_embedded(
     geometry = lambda b: embedded_geometry(grid, b)
     g0, g1, gh = geometry(b0), geometry(b1), geometry(bh)
     vol0 = grid.volumes() * g0.phi
-    e_in, pw_in, f_out = [], [], []
+    e_in, pw_in, f_out, p_rhs = [], [], [], []
 
     def L(V, g, tt):
-        r = embedded_rhs(F, V, tt, g, w, w_cap, outer=outer)
+        r = embedded_rhs(F, V, tt, g, w, w_cap, outer, wall_model, wall_model == "flux")
         e_in.append(r[1])
         pw_in.append(r[2])
         if outer:
             f_out.append(r[3])
+        p_rhs.append(r[-1])
         return r[0]
 
     def p_wall(V, g):
         qc = cut_state(m.cons_to_prim(V), g)
-        return wall_pressure(m, qc, w, qc[m.i_mom])
+        return wall_pressure(m, qc, w, qc[m.i_mom] if wall_model == "riemann" else w)
 
     # SSP-RK3 on Q = Q0 + D in the increment form of jaximplode.fluid.solver.SSPRK3:
     # Q1 = Q0 + D1, Q2 = 3 Q0 / 4 + (Q1 + dt L1) / 4, Q3 = Q0 / 3 + 2 (Q2 + dt L2) / 3
@@ -626,7 +655,10 @@ def advance_embedded(
     D3 = (2.0 / 3.0) * (D2 + dt * L(U2, gh, t + 0.5 * dt))
     Un, _ = mix_increment(grid, g1, U, vol0, D3, phi_mix)
     # SSP-RK3's effective weights of its three stage operators: 1/6, 1/6, 2/3
-    pw = [p_wall(U, g0), p_wall(U1, g1), p_wall(U2, gh)]
+    if wall_model == "flux":
+        pw = p_rhs
+    else:
+        pw = [p_wall(U, g0), p_wall(U1, g1), p_wall(U2, gh)]
     p_bar = (pw[0] + pw[1] + 4.0 * pw[2]) / 6.0
     power = (pw_in[0] + pw_in[1] + 4.0 * pw_in[2]) / 6.0
     e_bar = (e_in[0] + e_in[1] + 4.0 * e_in[2]) / 6.0

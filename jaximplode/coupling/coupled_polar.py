@@ -9,12 +9,20 @@ The shell is loaded work-conjugately: ``-sum_kj p_kj dV_kj`` with ``V_kj = A_kj 
 fluid and the shell exchange the same work, and the lobes' added inertia comes from the
 fluid itself (the potential-flow added mass of mode (b) is switched off).
 
-Coupling in time: the shell's sub-steps take the fluid's last wall-Riemann pressure
-``J + Z w`` of each sector explicitly (mode (b) takes the impedance ``Z w`` implicitly,
-which needs the row-wise structure of the axisymmetric load). The explicit form is stable
-while the water's impedance per fluid step, ``rho c dt``, is below the shell's areal mass
-(0.25 of it at 2 mm cells for the specimen); its limit in wall contact, where mode (b)'s
-implicit form was needed, is not established.
+The fluid's scheme (set by :func:`to_polar`): :class:`~jaximplode.fluid.riemann.JumpScaledHLLC`
+and the ``"flux"`` wall model of :func:`~jaximplode.coupling.embedded.embedded_rhs`, without
+which the water's lobe added mass came out 12-42 % high (HLLC's ``rho c du/2`` dissipation
+and the wall penalty on the near field's decay, both weighted by 1/kR at a low Helmholtz
+number; README section "Mode (a)").
+
+Coupling in time: the shell's sub-steps take explicitly the wall pressure each sector's
+fluid took in the last step (stage-weighted, ``CoupledState.p_wall``); with the plain
+``"riemann"`` wall model, the wall-Riemann pressure ``J + Z w`` of the step's start (mode
+(b) takes the impedance ``Z w`` implicitly, which needs the row-wise structure of the
+axisymmetric load). The explicit form is stable while the water's impedance per fluid
+step, ``rho c dt``, is below the shell's areal mass (0.25 of it at 2 mm cells for the
+specimen); its limit in wall contact, where mode (b)'s implicit form was needed, is not
+established.
 
 What mode (a) does not do yet: the elastic confinement, the float32 reference split of the
 shell's start, the compensated wall velocity (the sector areas' difference is taken
@@ -31,6 +39,7 @@ import numpy as np
 
 from ..fluid import boundary as B
 from ..fluid.model import FluidModel
+from ..fluid.riemann import HLLC, JumpScaledHLLC
 from ..fluid.solver import FluidSolver
 from ..grid import Grid
 from ..shell.dynamics import ShellState, _forces
@@ -142,10 +151,28 @@ class PolarCoupledSolver(CoupledSolver):
         return jax.lax.scan(sub, (shell_state, x_lo), None, length=self.n_sub)[0]
 
 
-def to_polar(cs: CoupledSolver, state: CoupledState, n_sectors: int, sensors=None):
+def _mode_a_riemann(riemann):
+    if isinstance(riemann, HLLC):
+        return JumpScaledHLLC(base=riemann)
+    return riemann
+
+
+def to_polar(
+    cs: CoupledSolver,
+    state: CoupledState,
+    n_sectors: int,
+    sensors=None,
+    riemann=None,
+    wall_model="flux",
+):
     """Mode (a) from a mode-(b) set-up: the same (r, z) nodes, boundaries, scheme, shell and
     maps, with `n_sectors` equal sectors in θ (periodic), the potential-flow added mass
     switched off, and the fluid state copied to every sector (its θ velocity zero).
+    The fluid's scheme is mode (a)'s by default: `riemann` None takes
+    :class:`~jaximplode.fluid.riemann.JumpScaledHLLC` over the mode-(b) HLLC, and the
+    ``"flux"`` `wall_model`, which the lobes' added mass needs
+    (``tests/coupling/test_embedded_polar.py``; pass ``F.riemann`` and ``"riemann"`` for
+    mode (b)'s scheme).
     Returns ``(PolarCoupledSolver, CoupledState[, Sensors])``; sensors ``(r, z)`` go to the
     first sector's mid-plane angle."""
     if cs.confinement is not None:
@@ -163,7 +190,7 @@ def to_polar(cs: CoupledSolver, state: CoupledState, n_sectors: int, sensors=Non
         grid,
         bcs,
         reconstruction=F.reconstruction,
-        riemann=F.riemann,
+        riemann=riemann if riemann is not None else _mode_a_riemann(F.riemann),
         stepper=F.stepper,
         cfl=F.cfl,
         dt_fixed=F.dt_fixed,
@@ -182,6 +209,7 @@ def to_polar(cs: CoupledSolver, state: CoupledState, n_sectors: int, sensors=Non
         n_sub=cs.n_sub,
         phi_mix=cs.phi_mix,
         confinement=None,
+        wall_model=wall_model,
     )
     U2 = state.fluid.U
     U3 = jnp.stack([U2[0], U2[1], jnp.zeros_like(U2[1]), U2[2], U2[3]])

@@ -25,7 +25,11 @@ no mass (impermeable), only the pressure force and its work: momentum ``+p* A_w`
 energy ``+p* w A_w``, where ``p*`` solves the wall Riemann problem in the acoustic
 (two-shock, linearised) approximation ``p* = p + rho c (w - u_r)``, bounded below by the
 material's cavitation cutoff. The pressure source of the radial momentum uses the same face
-and wall areas, so a uniform state at rest stays at rest to round-off whatever R is.
+and wall areas, so a uniform state at rest stays at rest to round-off whatever R is. In the
+``"flux"`` wall model (mode (a)) ``u_r`` is the cut cell's volume outflow through its open
+faces per unit wall area instead of its velocity, so ``rho c`` acts on the cut cell's
+compression and not on the near field's decay between the wall and the cell centre, and
+the θ and z step walls take the cell's pressure (see :func:`embedded_rhs`).
 
 Small and newly uncovered cells are handled by conservative *mixing* (Hu et al. 2006): in
 each column, every cell inside or just cut by the body whose fluid fraction is below
@@ -268,7 +272,17 @@ def cap_velocity(geo: EmbeddedGeometry, w_cap):
     return jnp.where(geo.cap_dir > 0, w_cap[1], jnp.where(geo.cap_dir < 0, w_cap[0], 0.0))
 
 
-def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w, w_cap=(0.0, 0.0), outer=False):
+def embedded_rhs(
+    solver,
+    U,
+    t,
+    geo: EmbeddedGeometry,
+    w,
+    w_cap=(0.0, 0.0),
+    outer=False,
+    wall_model="riemann",
+    with_wall=False,
+):
     """``(dQ/dt, e_in, power)``: the rate of the extensive amounts (per radian) of the fluid
     outside the body, shape of `U`, the energy inflow through the domain's faces and the
     power the moving walls put into the fluid (both W per radian). With `outer`, also the
@@ -278,13 +292,26 @@ def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w, w_cap=(0.0, 0.0), outer
     per radian) or a 3D polar one (physical amounts, with ``(nθ, nz)`` sector columns); `w`
     the radial wall velocity of each column (m/s, along +r); `w_cap` the axial velocities of
     the low and high end caps (m/s, along +z), walls inside their columns.
+
+    `wall_model` sets the fluid velocity ``u`` of the moving radial wall's Riemann problem
+    ``p* = p + rho c (w - u)``: ``"riemann"`` the cut cell's radial velocity (the default);
+    ``"cell"`` the wall's own (so ``p*`` is the cut cell's pressure); ``"flux"`` the cut
+    cell's volume outflow through its open faces per unit wall area, so that ``rho c`` acts on
+    the cut cell's compression rate and not on the near field's decay between the wall and
+    the cell centre, and the step walls of the θ and z staircases take the cell's pressure
+    (see ``benchmarks/lobe_added_mass.py``). With `with_wall`, the wall
+    pressure of each column (Pa) is appended to the returned tuple.
     """
     model, grid = solver.model, solver.grid
     nd = grid.ndim
+    # the staircases' step walls stand for a smooth wall the flow slides along: with the
+    # flux model they take the cell's pressure, without rho c times the tangential flow
+    slip = 0.0 if wall_model == "flux" else 1.0
     q = model.cons_to_prim(U)
     q = ghost_fill(model, q, geo, w)
     dQ = jnp.zeros_like(U)
     e_in = jnp.zeros((), U.dtype)
+    out_volume = jnp.zeros_like(U[0])
     aps = geo.apertures
     for a in range(nd):
         ax = a + 1
@@ -298,8 +325,13 @@ def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w, w_cap=(0.0, 0.0), outer
         )
         qL, qR = model.from_partial(wL), model.from_partial(wR)
         qL, qR = solver._positivity_fallback(qL, qR, qp, ax, n)
-        F, _ = solver.riemann(model, qL, qR, a)
+        F, uf = solver.riemann(model, qL, qR, a)
         AF = (grid.face_areas(a) * aps[a])[None] * F
+        if wall_model == "flux":
+            Vf = grid.face_areas(a) * aps[a] * uf
+            out_volume = out_volume + (
+                lax.slice_in_dim(Vf, 1, n + 1, axis=a) - lax.slice_in_dim(Vf, 0, n, axis=a)
+            )
         if a == 0:
             F_outer = lax.index_in_dim(AF, n, axis=ax, keepdims=False)
         e_in = e_in + jnp.sum(
@@ -318,12 +350,22 @@ def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w, w_cap=(0.0, 0.0), outer
         # the θ staircase's step walls, at rest along θ (they move radially)
         it = model.i_mom + 1
         at = grid.face_areas(1)
-        pt_hi = wall_pressure(model, q, 0.0, -q[it])
-        pt_lo = wall_pressure(model, q, 0.0, q[it])
+        pt_hi = wall_pressure(model, q, 0.0, -slip * q[it])
+        pt_lo = wall_pressure(model, q, 0.0, slip * q[it])
         dQ = dQ.at[it].add(-pt_hi * geo.blk_thi * at + pt_lo * geo.blk_tlo * at)
     # the moving wall of each column: pressure force and its work, no mass
     qc = cut_state(q, geo)
-    pw = wall_pressure(model, qc, w, qc[iu])[None]
+    if wall_model == "riemann":
+        un = qc[iu]
+    elif wall_model == "cell":
+        un = w
+    else:
+        A_w = jnp.sum(geo.wall_area, axis=0)
+        un = jnp.where(
+            A_w > 0, jnp.sum(out_volume * geo.cut, axis=0) / jnp.where(A_w > 0, A_w, 1.0), qc[iu]
+        )
+    pw_col = wall_pressure(model, qc, w, un)
+    pw = pw_col[None]
     dQ = dQ.at[iu].add(pw * geo.wall_area)
     dQ = dQ.at[iE].add(pw * w[None] * geo.wall_area)
     power = jnp.sum(pw * w[None] * geo.wall_area)
@@ -338,12 +380,11 @@ def embedded_rhs(solver, U, t, geo: EmbeddedGeometry, w, w_cap=(0.0, 0.0), outer
     # step walls (the staircase between columns, caps on a face), at rest along z
     az = grid.face_areas(nd - 1)
     # a wall on a cell's high face has its fluid-side normal along -z, and vice versa
-    p_hi = wall_pressure(model, q, 0.0, -q[iv])
-    p_lo = wall_pressure(model, q, 0.0, q[iv])
+    p_hi = wall_pressure(model, q, 0.0, -slip * q[iv])
+    p_lo = wall_pressure(model, q, 0.0, slip * q[iv])
     dQ = dQ.at[iv].add(-p_hi * geo.blk_hi * az + p_lo * geo.blk_lo * az)
-    if outer:
-        return dQ, e_in, power, F_outer
-    return dQ, e_in, power
+    res = (dQ, e_in, power) + ((F_outer,) if outer else ())
+    return res + ((pw_col,) if with_wall else ())
 
 
 def extensive(grid, geo, U):

@@ -7,6 +7,11 @@ flux per unit density, fac_K S* with fac_K = (S_K - u_K)/(S_K - S*) (as in MFC, 
 Colonius, J. Comput. Phys. 274, 2014). Wave
 speeds are Davis's estimates (SIAM J. Sci. Stat. Comput. 9, 1988). The robust fallback is HLL
 (Harten, Lax & van Leer 1983) wherever the HLLC star state is not ordered or not finite.
+
+`JumpScaledHLLC` is HLLC on face states whose normal-velocity jump is scaled down where the
+jump is not acoustic: the form of Thornber, Mosedale, Drikakis, Youngs & Williams (J.
+Comput. Phys. 227, 2008, eq. 11), with this project's acoustic sensor in place of their
+local Mach number (see the class).
 """
 
 from __future__ import annotations
@@ -96,3 +101,52 @@ class HLLC(AbstractRiemannSolver):
             a_up = jnp.where(uf >= 0, aL, aR)
             F = jnp.concatenate([F, a_up * uf], axis=0)
         return F, uf
+
+
+class JumpScaledHLLC(AbstractRiemannSolver):
+    """HLLC on face states whose normal-velocity jump is scaled by ``z`` in [0, 1]:
+    ``u_L, u_R -> (u_L + u_R)/2 +- z (u_L - u_R)/2`` (Thornber et al. 2008, eq. 11).
+
+    HLLC's face pressure carries the dissipation ``rho c (u_L - u_R)/2``. In a flow that
+    varies slowly against the acoustic time (the near field of a wall moving at a low
+    Helmholtz number kR) that term is ``1/kR`` times larger than the flow's own pressure, and
+    on coarse cells it dominates: a wall moving in lobe mode 2 at kR = 0.1 sees 1.42 times
+    the exact added mass with plain HLLC on 8 cells across R
+    (``benchmarks/lobe_added_mass.py``, README section "Mode (a)"). Thornber's
+    ``z = min(1, M)`` removes it but, in a liquid, also at shocks and acoustic fronts (whose
+    flow Mach number is small: 0.005 behind a 10 MPa shock in water). `sensor`:
+
+    - ``"acoustic"`` (default; this project's sensor, not from a paper):
+      ``z = min(1, |p_L - p_R| / (Z |u_L - u_R|))`` with ``Z`` the mean impedance
+      ``rho c`` of the two states. A simple acoustic wave or shock has ``|dp| = Z |du|`` and
+      keeps plain HLLC; a jump with no velocity difference (a contact) too. There is no
+      constant to set.
+    - ``"mach"``: Thornber's ``z = min(1, max(M_L, M_R))``, for comparison.
+
+    `base` is the HLLC solver applied to the scaled states.
+    """
+
+    sensor: str = "acoustic"
+    base: HLLC = HLLC()
+
+    def __check_init__(self):
+        if self.sensor not in ("acoustic", "mach"):
+            raise ValueError(f"JumpScaledHLLC.sensor = {self.sensor!r}: use 'acoustic' or 'mach'")
+
+    def __call__(self, model, qL, qR, axis: int):
+        iu = model.i_mom + axis
+        uL, uR = qL[iu], qR[iu]
+        cL, cR = model.sound_speed_prim(qL), model.sound_speed_prim(qR)
+        if self.sensor == "mach":
+            nd, i0 = model.nd, model.i_mom
+            speed = lambda q: jnp.sqrt(jnp.sum(q[i0 : i0 + nd] ** 2, axis=0))
+            z = jnp.minimum(1.0, jnp.maximum(speed(qL) / cL, speed(qR) / cR))
+        else:
+            Z = 0.5 * (model.density(qL) * cL + model.density(qR) * cR)
+            du = Z * jnp.abs(uL - uR)
+            dp = jnp.abs(qL[model.i_E] - qR[model.i_E])
+            z = jnp.where(du > dp, dp / jnp.where(du > 0, du, 1.0), 1.0)
+        mean, half = 0.5 * (uL + uR), 0.5 * (uL - uR)
+        qL = qL.at[iu].set(mean + z * half)
+        qR = qR.at[iu].set(mean - z * half)
+        return self.base(model, qL, qR, axis)

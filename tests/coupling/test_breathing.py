@@ -109,11 +109,26 @@ def _analytical(omega0, m_s, R, Rc, L, rho=1000.0, c=1490.0):
     raise AssertionError("no root")
 
 
-@pytest.fixture(scope="module")
-def breathing():
+def between_release_planes(case, x0, hist0):
+    """``(cs, st, sens)``: the coupled set-up of `case` (float64) with the shell starting at
+    `x0`, the water exactly over the tube's length (the grid's radial nodes as the case
+    makes them, 2.5 mm cells along z), its end planes reservoirs at the ambient pressure."""
     import equinox as eqx
 
     from jaximplode.fluid import boundary as B
+
+    rn, _, za, zb = IK.fluid_nodes(case)
+    nodes = (rn, np.linspace(za, zb, int(round((zb - za) / 0.0025)) + 1), za, zb)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(IK, "_fluid_nodes", lambda c: nodes)
+        cs, st, sens = IK.build_coupled(case, "float64", x0, hist0, 1.0e5)
+    res = B.Reservoir(p_res=1.0e5)
+    cs = eqx.tree_at(lambda c: c.fluid.boundaries, cs, (cs.fluid.boundaries[0], (res, res)))
+    return cs, st, sens
+
+
+@pytest.fixture(scope="module")
+def breathing():
 
     case = implosion_case("experiment", *SETS)
     IK.validate(case)
@@ -125,15 +140,7 @@ def breathing():
     e_r = jnp.stack([jnp.cos(th), jnp.sin(th), jnp.zeros_like(th)], axis=-1)
     zz = (model.X[..., 2] - jnp.min(model.X[..., 2])) / L
     x0 = model.X + 5e-6 * jnp.sin(jnp.pi * zz)[..., None] * e_r * model.free
-    # the water exactly over the tube's length (the grid's radial nodes as the case makes
-    # them, 2.5 mm cells along z), its end planes held at the ambient pressure
-    rn, _, za, zb = IK.fluid_nodes(case)
-    nodes = (rn, np.linspace(za, zb, int(round((zb - za) / 0.0025)) + 1), za, zb)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(IK, "_fluid_nodes", lambda c: nodes)
-        cs, st, sens = IK.build_coupled(case, "float64", x0, hist0, 1.0e5)
-    res = B.Reservoir(p_res=1.0e5)
-    cs = eqx.tree_at(lambda c: c.fluid.boundaries, cs, (cs.fluid.boundaries[0], (res, res)))
+    cs, st, sens = between_release_planes(case, x0, hist0)
     # in vacuo: the same shell, pressure 1e5 outside and inside, same start
     load = PressureRamp(1.0e5, 0.0, 1.0e5)
     s0 = init_state(model, load, x0=x0, dt=1e-7)

@@ -27,18 +27,19 @@ from jaximplode.coupling.embedded import ColumnBody
 from jaximplode.eos import MieGruneisen
 from jaximplode.fluid import boundary as B
 from jaximplode.fluid.model import FluidModel
+from jaximplode.fluid.riemann import HLLC, JumpScaledHLLC
 from jaximplode.fluid.solver import FluidSolver
 from jaximplode.grid import Grid, progressive_nodes, uniform_nodes
 
 RHO, C = 1000.0, 1490.0
 
 
-def polar_water(r_nodes, nth, z1, nz, outer=None):
+def polar_water(r_nodes, nth, z1, nz, outer=None, riemann=None):
     grid = Grid((r_nodes, uniform_nodes(0.0, 2 * np.pi, nth), uniform_nodes(0.0, z1, nz)), "polar")
     water = MieGruneisen(rho0=RHO, C=C, S1=1.79, S2=0.0, S3=0.0, gamma0=0.11, a=0.0)
     model = FluidModel((water,), ("water",), 3)
     bcs = ((B.Axis(), outer or B.Wall()), (B.Periodic(), B.Periodic()), (B.Wall(), B.Wall()))
-    return FluidSolver(model, grid, bcs, cfl=0.5)
+    return FluidSolver(model, grid, bcs, cfl=0.5, riemann=riemann or HLLC())
 
 
 def water_at(fl, p):
@@ -46,8 +47,12 @@ def water_at(fl, p):
     return fl.model.prim_to_cons(jnp.stack([z + RHO, z, z, z, z + p]))
 
 
-def _advance(fl, U, b0, b1, w, dt, t=0.0):
-    return advance_embedded(fl, U, t, b0, b1, w, dt)
+def _advance(fl, U, b0, b1, w, dt, t=0.0, wall_model="riemann"):
+    return advance_embedded(fl, U, t, b0, b1, w, dt, wall_model=wall_model)
+
+
+# mode (a)'s scheme (PolarCoupledSolver) against the plain one of mode (b)
+SCHEMES = {"hllc-riemann": (HLLC(), "riemann"), "mode-a": (JumpScaledHLLC(), "flux")}
 
 
 def _mixed(fl, geo, U):
@@ -92,9 +97,11 @@ def test_uniform_state_at_rest_stays_at_rest_around_a_sector_staircase():
     assert dp < 1e-10
 
 
-def test_lobed_moving_body_conserves_mass_and_energy_equals_wall_work():
+@pytest.mark.parametrize("scheme", list(SCHEMES))
+def test_lobed_moving_body_conserves_mass_and_energy_equals_wall_work(scheme):
+    riemann, wall_model = SCHEMES[scheme]
     nth, nz = 16, 16
-    fl = polar_water(uniform_nodes(0.0, 0.04, 20), nth, 0.06, nz)
+    fl = polar_water(uniform_nodes(0.0, 0.04, 20), nth, 0.06, nz, riemann=riemann)
     th = np.asarray(fl.grid.centres(1))
     R0 = np.zeros((nth, nz))
     R0[:, 4:12] = 0.015 * (1 + 0.2 * np.cos(2 * th))[:, None]
@@ -117,7 +124,7 @@ def test_lobed_moving_body_conserves_mass_and_energy_equals_wall_work():
     @jax.jit
     def step(U, t):
         b0, b1 = radius(t), radius(t + dt)
-        return _advance(fl, U, b0, b1, (b1 - b0) / dt, dt, t)
+        return _advance(fl, U, b0, b1, (b1 - b0) / dt, dt, t, wall_model)
 
     W = 0.0
     n = 300
@@ -127,26 +134,32 @@ def test_lobed_moving_body_conserves_mass_and_energy_equals_wall_work():
     m1 = totals(U, n * dt)
     dm = abs(float(m1[0] - m0[0])) / float(m0[0])
     dE = float(m1[4] - m0[4])
-    print(f"\nlobed body, {n} steps: |dm|/m = {dm:.1e}, dE = {dE:.6e} J, wall work {W:.6e} J")
+    print(f"\n{scheme}: lobed body, {n} steps: |dm|/m = {dm:.1e}, dE = {dE:.6e} J, W = {W:.6e} J")
     assert dm < 1e-12
     assert abs(dE - W) < 1e-9 * abs(float(m0[4])) + 1e-8 * abs(W)
     assert abs(W) > 1e-6 * abs(float(m0[4]))  # the wall did work
 
 
-def test_expanding_polar_body_drives_rho_c_w():
-    """As ``test_embedded.py::test_expanding_body_drives_rho_c_w``, on 8 sectors."""
-    fl = polar_water(uniform_nodes(0.0, 0.04, 80), 8, 0.002, 2)
+@pytest.mark.parametrize("scheme", list(SCHEMES))
+def test_expanding_polar_body_drives_rho_c_w(scheme):
+    """As ``test_embedded.py::test_expanding_body_drives_rho_c_w``, on 8 sectors, with the
+    plain scheme and with mode (a)'s (the jump-scaled HLLC must keep the acoustic front, and
+    the flux wall model the impulsive start)."""
+    riemann, wall_model = SCHEMES[scheme]
+    fl = polar_water(uniform_nodes(0.0, 0.04, 80), 8, 0.002, 2, riemann=riemann)
     R0v, w, dt = 0.0201, 1.0, 1e-8
     Rt = lambda t: jnp.full((8, 2), R0v + w * t)
     U = _mixed(fl, embedded_geometry(fl.grid, Rt(0.0)), water_at(fl, 1.0e5))
-    step = jax.jit(lambda U, t: _advance(fl, U, Rt(t), Rt(t + dt), jnp.full((8, 2), w), dt, t))
+    step = jax.jit(
+        lambda U, t: _advance(fl, U, Rt(t), Rt(t + dt), jnp.full((8, 2), w), dt, t, wall_model)
+    )
     for i in range(270):
         U, p_bar, _, _ = step(U, i * dt)
         if i + 1 in (67, 270):
             t = (i + 1) * dt
             theory = RHO * C * w * (1.0 - C * t / (2.0 * R0v))
             ratio = (float(jnp.mean(p_bar)) - 1.0e5) / theory
-            print(f"\npolar expanding body at ct/R = {C * t / R0v:.2f}: ratio {ratio:.4f}")
+            print(f"\n{scheme}: polar expanding body at ct/R = {C * t / R0v:.2f}: {ratio:.4f}")
             assert abs(ratio - 1.0) < 0.02
 
 
@@ -156,22 +169,33 @@ def exact_added_mass(n, kR, R):
     return -(RHO * R / kR) * ratio.real
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(
+_PLAIN_MISS = pytest.mark.xfail(
     strict=True,
-    reason="target missed: the fluid's mode-2 added mass is 12.5 % above the exact value "
-    "with 10 cells across R (10.6 % with 20 cells; 13.0 % with 96 sectors instead of 48): "
-    "the cause is not found (benchmarks/lobe_added_mass.py splits the wall pressure into "
-    "the cut cell's pressure and rho c times its velocity lag: README section Mode (a))",
+    reason="target missed with the plain scheme (HLLC, wall-Riemann u of the cut cell): "
+    "1.125 (n = 2), 1.294 (n = 3); HLLC's rho c du/2 dissipation at the low Helmholtz "
+    "number and the wall penalty on the near field's decay (README section Mode (a)); "
+    "mode (a) uses the jump-scaled HLLC and the flux wall model",
 )
-@pytest.mark.parametrize("n", [2, 3])
-def test_lobe_mode_meets_the_added_mass_of_potential_flow(n):
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "scheme, n",
+    [
+        pytest.param("hllc-riemann", 2, marks=_PLAIN_MISS),
+        pytest.param("hllc-riemann", 3, marks=_PLAIN_MISS),
+        ("mode-a", 2),
+        ("mode-a", 3),
+    ],
+)
+def test_lobe_mode_meets_the_added_mass_of_potential_flow(scheme, n):
     """Wall ``R0 + a(t) cos(nθ)``, ``a = A (1 - cos ωt)``, kR = 0.1, 48 sectors, far field
     non-reflecting: the least-squares fit of the wall pressure's mode-n part on ``ä`` and
     ``ȧ`` gives the added mass within 5 % (about 200 s each)."""
     R0, nth = 0.0205, 48
     r_nodes = progressive_nodes([0.0, 0.04, 0.4], [20, 30], [1.0, 1.09])
-    fl = polar_water(r_nodes, nth, 0.004, 2, outer=B.Characteristic(1.0e6))
+    riemann, wall_model = SCHEMES[scheme]
+    fl = polar_water(r_nodes, nth, 0.004, 2, outer=B.Characteristic(1.0e6), riemann=riemann)
     th = np.asarray(fl.grid.centres(1))
     shape = jnp.asarray(np.cos(n * th)[:, None] * np.ones((1, 2)))
     kR = 0.1
@@ -184,7 +208,7 @@ def test_lobe_mode_meets_the_added_mass_of_potential_flow(n):
     @jax.jit
     def step(U, t):
         b0, b1 = Rt(t), Rt(t + dt)
-        return _advance(fl, U, b0, b1, (b1 - b0) / dt, dt, t)
+        return _advance(fl, U, b0, b1, (b1 - b0) / dt, dt, t, wall_model)
 
     T = 2 * np.pi / om
     n_steps = int(2.0 * T / dt)
@@ -203,7 +227,7 @@ def test_lobe_mode_meets_the_added_mass_of_potential_flow(n):
     fit_err = np.std(pn[win] - X @ coef) / np.std(pn[win])
     m_exact = exact_added_mass(n, kR, R0)
     print(
-        f"\nmode {n}: fluid added mass {coef[0]:.4f} kg/m^2, exact {m_exact:.4f}, "
+        f"\n{scheme}, mode {n}: fluid added mass {coef[0]:.4f} kg/m^2, exact {m_exact:.4f}, "
         f"rho R / n {RHO * R0 / n:.4f}; ratio {coef[0] / m_exact:.4f}, fit residual {fit_err:.3f}"
     )
     assert fit_err < 0.1

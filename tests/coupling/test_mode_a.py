@@ -109,3 +109,89 @@ def test_breathing_frequency_in_mode_a():
     w0, w_an, w, n = breathing_frequencies(setup, pcs, pst, psens)
     print(f"\nmode (a) breathing: analytical {w_an:.0f} rad/s, coupled {w:.0f} ({n} crossings)")
     assert abs(w / w_an - 1.0) < 0.05
+
+
+def _lobe_signal(x, X, k, n):
+    """The mode-n part (m) of the radial displacement of node row `k`."""
+    th = np.arctan2(X[:, k, 1], X[:, k, 0])
+    r = np.hypot(x[:, k, 0], x[:, k, 1]) - np.hypot(X[:, k, 0], X[:, k, 1])
+    return float(np.sum(r * np.cos(n * th)) / np.sum(np.cos(n * th) ** 2))
+
+
+def _lobe_added_mass(n, omega, R, L, rho=1000.0, c=1490.0):
+    """Added mass (kg/m^2) of the periodic lobe mode ``cos(nθ) sin(pi z / L)`` at `omega`:
+    the decaying field ``K_n(q r)``, ``q^2 = (pi/L)^2 - omega^2/c^2``."""
+    from scipy import special
+
+    q = np.sqrt((np.pi / L) ** 2 - omega**2 / c**2)
+    return -rho * special.kn(n, q * R) / (q * special.kvp(n, q * R))
+
+
+def lobe_frequencies(n_sectors=16, E=7.0e10, n=2, periods=2.2, block=20):
+    """``(w0, w_an, w_b, w_a)``: the tube of ``test_breathing.py`` (its water between two
+    pressure-release planes, ends held) with modulus `E` (Pa), started from rest in the
+    inextensional lobe shape n: its in-vacuo, analytical fluid-loaded, mode-(b) and
+    mode-(a) lobe frequencies (rad/s), from the zero crossings of the mid-length ring's
+    mode-n displacement about its mean. The analytical value solves ``m_s (1 + 1/n^2)
+    (w0^2 - w^2) = m_a(w) w^2`` (the inextensional mode's kinetic energy has the factor
+    ``1 + 1/n^2``; `m_a` from :func:`_lobe_added_mass`)."""
+    from scipy import optimize
+
+    from jaximplode.shell.dynamics import PressureRamp, init_state
+    from jaximplode.shell.dynamics import step as shell_step
+
+    from .test_breathing import _frequency, between_release_planes
+
+    sets = tuple(s for s in SETS if not s.startswith("material.E=")) + (f"material.E={E}",)
+    case = implosion_case("experiment", *sets)
+    model = SC.build_model(case, contact=False)
+    R, t, L, Ro = IK._shell_geometry(case)
+    x0 = _lobed_start(model, L, n, 2e-5)
+    hist0 = PlasticState.zeros(model.X.shape[:2] + (4, model.zeta.shape[0]), model.X.dtype)
+    cs_b, st_b, sens = between_release_planes(case, x0, hist0)
+    X = np.asarray(model.X)
+    k = model.n_z // 2
+    # in vacuo, the same start
+    load = PressureRamp(1.0e5, 0.0, 1.0e5)
+    dt_s = float(model.stable_dt(0.8))
+    s = init_state(model, load, x0=x0, dt=dt_s)
+    step = jax.jit(lambda s: shell_step(model, s, load, dt_s))
+    ts, ys = [], []
+    for _ in range(4000):
+        s = step(s)
+        ts.append(float(s.t))
+        ys.append(_lobe_signal(np.asarray(s.x), X, k, n))
+    ys = np.asarray(ys)
+    w0, _ = _frequency(np.asarray(ts), ys - ys.mean())
+    m_s = float(model.material.rho) * t
+    f = lambda w: m_s * (1 + 1 / n**2) * (w0**2 - w**2) - _lobe_added_mass(n, w, Ro, L) * w**2
+    w_an = optimize.brentq(f, 0.05 * w0, 0.999 * w0)
+
+    def coupled(cs, st, sens):
+        dt = float(cs.time_step(st.fluid.U, st.R)[0])
+        run = jax.jit(lambda s: advance(cs, s, jnp.asarray(1.0), sens, block))
+        ts, ys = [], []
+        for _ in range(int(periods * 2 * np.pi / w_an / dt / block) + 1):
+            st, _ = run(st)
+            assert int(st.fluid.result) == 0
+            ts.append(float(st.fluid.t))
+            ys.append(_lobe_signal(np.asarray(st.shell.x), X, k, n))
+        ys = np.asarray(ys)
+        return _frequency(np.asarray(ts), ys - ys.mean())[0]
+
+    w_b = coupled(cs_b, st_b, sens)
+    pcs, pst, psens = to_polar(cs_b, st_b, n_sectors, sens)
+    w_a = coupled(pcs, pst, psens)
+    return w0, w_an, w_b, w_a
+
+
+@pytest.mark.slow
+def test_lobe_frequency_in_mode_a():
+    """The mode-2 lobe vibration of a submerged tube: mode (a), whose water carries the
+    lobe's inertia itself, within 5 % of the analytical fluid-loaded frequency."""
+    w0, w_an, w_b, w_a = lobe_frequencies()
+    print(
+        f"\nlobe n = 2: in vacuo {w0:.0f} rad/s, analytical {w_an:.0f}, mode (b) {w_b:.0f} "
+        f"({w_b / w_an:.4f}), mode (a) {w_a:.0f} ({w_a / w_an:.4f})"
+    )
+    assert abs(w_a / w_an - 1.0) < 0.05
