@@ -61,7 +61,7 @@ from jaximplode.fluid.riemann import HLLC, JumpScaledHLLC  # noqa: E402
 from jaximplode.fluid.solver import FluidSolver  # noqa: E402
 from jaximplode.grid import Grid, progressive_nodes, uniform_nodes  # noqa: E402
 
-RHO, C, R0, P0 = 1000.0, 1490.0, 0.0205, 1.0e6
+RHO, C, R_MEAN, P0 = 1000.0, 1490.0, 0.0205, 1.0e6
 
 
 def main():
@@ -72,9 +72,11 @@ def main():
     ap.add_argument("--kR", type=float, default=0.1)
     ap.add_argument("--periods", type=float, default=2.0)
     ap.add_argument("--amplitude", type=float, default=1e-4, help="lobe amplitude (m)")
+    ap.add_argument("--radius", type=float, default=R_MEAN, help="mean wall radius (m)")
     ap.add_argument("--riemann", choices=("hllc", "thornber", "acoustic"), default="acoustic")
     ap.add_argument("--wall", choices=("riemann", "cell", "flux"), default="flux")
     a = ap.parse_args()
+    R0 = a.radius
     h0, r_out, n_out = 0.04 / a.cells, 0.4, 30
     ratio = optimize.brentq(lambda q: h0 * (q**n_out - 1) / (q - 1) - (r_out - 0.04), 1.0001, 2)
     r_nodes = progressive_nodes([0.0, 0.04, r_out], [a.cells, n_out], [1.0, ratio])
@@ -137,6 +139,7 @@ def main():
         "n": a.n,
         "kR": a.kR,
         "cells_across_R": R0 / h0,
+        "radius_m": R0,
         "sectors": a.sectors,
         "amplitude_m": amp,
         "riemann": a.riemann,
@@ -158,7 +161,7 @@ def main():
     print(line)
     res = pathlib.Path(__file__).resolve().parent / "results"
     res.mkdir(exist_ok=True)
-    tag = f"n{a.n}_{a.cells}c{a.sectors}s_kR{a.kR:g}_{a.riemann}_{a.wall}_a{amp:g}"
+    tag = f"n{a.n}_{a.cells}c{a.sectors}s_kR{a.kR:g}_{a.riemann}_{a.wall}_a{amp:g}_R{R0:g}"
     name = f"lobe_added_mass_{tag}.json"
     (res / name).write_text(line + "\n")
 

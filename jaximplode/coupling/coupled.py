@@ -634,7 +634,7 @@ def advance_embedded(
     e_in, pw_in, f_out, p_rhs = [], [], [], []
 
     def L(V, g, tt):
-        r = embedded_rhs(F, V, tt, g, w, w_cap, outer, wall_model, wall_model == "flux")
+        r = embedded_rhs(F, V, tt, g, w, w_cap, outer, wall_model, wall_model == "flux", phi_mix)
         e_in.append(r[1])
         pw_in.append(r[2])
         if outer:

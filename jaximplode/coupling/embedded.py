@@ -282,6 +282,7 @@ def embedded_rhs(
     outer=False,
     wall_model="riemann",
     with_wall=False,
+    phi_mix=0.5,
 ):
     """``(dQ/dt, e_in, power)``: the rate of the extensive amounts (per radian) of the fluid
     outside the body, shape of `U`, the energy inflow through the domain's faces and the
@@ -295,12 +296,12 @@ def embedded_rhs(
 
     `wall_model` sets the fluid velocity ``u`` of the moving radial wall's Riemann problem
     ``p* = p + rho c (w - u)``: ``"riemann"`` the cut cell's radial velocity (the default);
-    ``"cell"`` the wall's own (so ``p*`` is the cut cell's pressure); ``"flux"`` the cut
-    cell's volume outflow through its open faces per unit wall area, so that ``rho c`` acts on
-    the cut cell's compression rate and not on the near field's decay between the wall and
-    the cell centre, and the step walls of the θ and z staircases take the cell's pressure
-    (see ``benchmarks/lobe_added_mass.py``). With `with_wall`, the wall
-    pressure of each column (Pa) is appended to the returned tuple.
+    ``"cell"`` the wall's own (so ``p*`` is the cut cell's pressure); ``"flux"`` the volume
+    outflow through the open faces of the cut cell's mixing pool (threshold `phi_mix`) per
+    unit wall area, so that ``rho c`` acts on the pool's compression rate and not on the near
+    field's decay between the wall and the cell centre, and the step walls of the θ and z
+    staircases take the cell's pressure (see ``benchmarks/lobe_added_mass.py``). With
+    `with_wall`, the wall pressure of each column (Pa) is appended to the returned tuple.
     """
     model, grid = solver.model, solver.grid
     nd = grid.ndim
@@ -360,10 +361,11 @@ def embedded_rhs(
     elif wall_model == "cell":
         un = w
     else:
+        # the outflow of the cut cell's mixing pool (one state: its inner faces cancel)
+        pool = _mix_masks(geo, phi_mix)[2]
         A_w = jnp.sum(geo.wall_area, axis=0)
-        un = jnp.where(
-            A_w > 0, jnp.sum(out_volume * geo.cut, axis=0) / jnp.where(A_w > 0, A_w, 1.0), qc[iu]
-        )
+        D = jnp.sum(jnp.where(pool, out_volume, 0.0), axis=0)
+        un = jnp.where(A_w > 0, D / jnp.where(A_w > 0, A_w, 1.0), qc[iu])
     pw_col = wall_pressure(model, qc, w, un)
     pw = pw_col[None]
     dQ = dQ.at[iu].add(pw * geo.wall_area)

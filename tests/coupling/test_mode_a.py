@@ -6,6 +6,9 @@
   cannot represent.
 - slow: the breathing frequency of ``test_breathing.py`` in mode (a), against the same
   analytical fluid-loaded value (within 5 %).
+- slow: the mode-2 lobe vibration of the same tube (E = 70 GPa), whose added inertia the
+  water carries in mode (a), against the in-vacuo frequency with the periodic lobe mode's
+  added mass (within 5 %).
 """
 
 import equinox as eqx
