@@ -41,13 +41,26 @@ def main(argv):
     ledger(out.time, out.energy, out.totals)
 
 
-def ledger(time, E, T):
-    """Print the energy ledger of an implosion run's ``energy`` and ``totals`` histories."""
-    keys = ("shell_strain", "shell_plastic", "shell_kinetic", "contact", "fluid_kinetic_lobes")
-    shell = sum(E[k] for k in keys)
+SHELL_KEYS = ("shell_strain", "shell_plastic", "shell_kinetic", "contact", "fluid_kinetic_lobes")
+
+
+def residual(E, T):
+    """The balance's residual history (J), loading work less the fluid's energy change, the
+    shell's energies, the air's and an elastic confinement's, and the largest loading work
+    (J) for scale."""
+    shell = sum(E[k] for k in SHELL_KEYS)
     air = E["air_internal"] - E["air_internal"][0]
     conf = E.get("confinement", np.zeros_like(air))  # an elastic confinement's wall + swell
     res = (T["energy"] - T["energy"][0]) + (shell - shell[0]) + air + conf - E["external_work"]
+    return res, float(np.max(np.abs(E["external_work"])))
+
+
+def ledger(time, E, T):
+    """Print the energy ledger of an implosion run's ``energy`` and ``totals`` histories."""
+    shell = sum(E[k] for k in SHELL_KEYS)
+    air = E["air_internal"] - E["air_internal"][0]
+    conf = E.get("confinement", np.zeros_like(air))  # an elastic confinement's wall + swell
+    res, scale = residual(E, T)
     print(" t (ms)  W_load  dE_fluid  strain  plastic  kinetic contact  lobes    air   resid")
     for i in np.linspace(0, len(time) - 1, 40).astype(int):
         print(
@@ -73,7 +86,6 @@ def ledger(time, E, T):
             f"{time[i] * 1e3:7.3f} {Wfs[i]:10.2f} {side_f[i]:11.3f} {side_s[i]:11.3f} "
             f"{own[i]:9.3f} {cross[i]:9.3f}"
         )
-    scale = float(np.max(np.abs(E["external_work"])))
     print(f"max |residual| {np.max(np.abs(res)):.2f} J of {scale:.1f} J of loading work")
 
 

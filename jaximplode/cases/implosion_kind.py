@@ -781,6 +781,7 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         "v_mid": H["v_mid"],
         "r_min": H["r_min"],
         "r_max": H["r_max"],
+        "lobes_mid": H["lobes_mid"],
     }
     g = cs.fluid.grid
     m = cs.fluid.model
@@ -808,6 +809,12 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         * (1.0 + float(case["loading"]["trigger_overpressure"])),
         "lobes": int(lobe_count(cs.shell, jnp.asarray(S[-1][2]))) if S else -1,
         "lobes_predictor": int(pred.lobes),
+        # the mode the shell collapses in: the mid-section's dominant wave number at the
+        # onset, before contact and folding rework the section (`lobes` is the last
+        # snapshot's count)
+        "lobes_collapse": int(H["lobes_mid"][np.searchsorted(time_, onset)])
+        if onset is not None
+        else -1,
         "peak_fluid_speed": float(np.max(H["max_speed"])),
         "final_time": float(time_[-1]),
         "steps": int(len(time_) - 1),

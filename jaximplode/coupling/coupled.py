@@ -38,6 +38,7 @@ import numpy as np
 
 from .. import results as RC
 from ..fluid.solver import FluidSolver, FluidState
+from ..shell.collapse import lobe_count_traced
 from ..shell.dynamics import ShellState, _forces, kinetic_energy
 from ..shell.model import ShellModel
 from .added_mass import AddedMass
@@ -591,6 +592,7 @@ class CoupledSolver(eqx.Module):
                 jnp.sum(sh.v[:, shell.n_z // 2] * self.added_mass.e_r[:, shell.n_z // 2], -1)
             ),
             "r_max": jnp.max(r_mid),
+            "lobes_mid": lobe_count_traced(shell, sh.x),
             "max_speed": jnp.sqrt(jnp.max(speed2)),
             "wall_pressure_mid": jnp.mean(
                 p_col[..., jnp.argmax(jnp.abs(self.W_row[shell.n_z // 2]))]

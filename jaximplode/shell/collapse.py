@@ -51,18 +51,33 @@ __all__ = [
 ]
 
 
+def _harmonics(xp, xs, X, n_theta):
+    """Amplitudes of the harmonics ``n = 0 .. n_theta/2`` of the radial displacement of the
+    section ``xs`` (reference ``X``), with the array module ``xp`` (numpy or jax.numpy)."""
+    th = xp.arctan2(X[:, 1], X[:, 0])
+    # radial displacement about the section's centroid (a collapsed section may have moved)
+    c = xs[:, :2].mean(axis=0)
+    w = xp.hypot(xs[:, 0] - c[0], xs[:, 1] - c[1]) - xp.hypot(X[:, 0], X[:, 1])
+    n = xp.arange(n_theta // 2 + 1)[:, None]
+    re = xp.sum(w * xp.cos(n * th), axis=1)
+    im = xp.sum(w * xp.sin(n * th), axis=1)
+    return xp.hypot(re, im) * (2.0 / n_theta)
+
+
 def lobe_spectrum(model: ShellModel, x, j=None):
     """Amplitudes (m) of the harmonics ``n = 0 .. n_theta/2`` of the radial displacement of
     cross-section ``j`` (default mid-length)."""
     xs = np.asarray(model.cross_section(x, j))
     X = np.asarray(model.cross_section(model.X, j))
-    th = np.arctan2(X[:, 1], X[:, 0])
-    # radial displacement about the section's centroid (a collapsed section may have moved)
-    c = xs[:, :2].mean(axis=0)
-    w = np.hypot(xs[:, 0] - c[0], xs[:, 1] - c[1]) - np.hypot(X[:, 0], X[:, 1])
-    nmax = model.n_theta // 2
-    amps = [abs(np.sum(w * np.exp(-1j * n * th))) * 2.0 / model.n_theta for n in range(nmax + 1)]
-    return np.asarray(amps)
+    return _harmonics(np, xs, X, model.n_theta)
+
+
+def lobe_count_traced(model: ShellModel, x, j=None):
+    """:func:`lobe_count` in traced code (an int32 scalar), for a run's history."""
+    xs = model.cross_section(x, j)
+    X = model.cross_section(model.X, j).astype(xs.dtype)
+    a = _harmonics(jnp, xs, X, model.n_theta)
+    return jnp.argmax(a[2:]).astype(jnp.int32) + 2
 
 
 def lobe_count(model: ShellModel, x, j=None) -> int:

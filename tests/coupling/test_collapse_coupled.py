@@ -39,12 +39,13 @@ def test_specimen_collapses_in_mode_2(collapse):
     s = out.summary
     print(
         f"\ncoupled collapse: p_c = {s['collapse_pressure'] / 1e6:.4f} MPa (predictor), onset "
-        f"{s['collapse_time'] * 1e3:.3f} ms, lobes {s['lobes']}, sensor-2 min "
+        f"{s['collapse_time'] * 1e3:.3f} ms, lobes {s['lobes']} (at the onset "
+        f"{s['lobes_collapse']}), sensor-2 min "
         f"{s['min_pressure_sensor2'] / 1e6:.3f} MPa, "
         f"peak fluid speed {s['peak_fluid_speed']:.1f} m/s"
     )
     assert out.status == "done"
-    assert s["lobes"] == 2 and s["lobes_predictor"] == 2
+    assert s["lobes"] == 2 and s["lobes_predictor"] == 2 and s["lobes_collapse"] == 2
     assert "collapse_time" in s
 
 

@@ -90,3 +90,45 @@ def test_water_hammer_shock_tube_against_the_exact_solution():
         assert plateau < 0.02
     assert l1["hllc"] < 0.012
     assert l1["jump-scaled"] < 1.1 * l1["hllc"]
+
+
+def test_a_velocity_checkerboard_is_neutral_with_the_acoustic_sensor_and_never_grows():
+    """The sensor's known cost: a grid-scale checkerboard of the normal velocity on a uniform
+    pressure has ``dp = 0`` at every face, so ``z = 0`` and no velocity-jump dissipation acts
+    on it (the velocity part of Li & Gu's checkerboard analysis of low-Mach Roe fixes): away
+    from the walls it keeps its amplitude, where plain HLLC removes it in a few steps. It is
+    damped only as the walls' reflections reach it. What must hold for both: the water's
+    kinetic energy never grows. 64 cells of water at 1 MPa in a closed 64 mm box, a 1 cm/s
+    checkerboard; amplitudes over the middle 32 cells."""
+    n = 64
+    c = case(
+        "water-air-shock-tube",
+        grid={"x": {"points": [0.0, 0.064], "cells": [n], "ratios": [1.0]}},
+        materials={"water": dict(WATER)},
+        initial={"material": "water", "density": 1000.0, "pressure": 1.0e6, "velocity": [0.0]},
+        regions=[],
+        sensors={},
+    )
+    solver, U0 = built(c)[:2]
+    m = solver.model
+    sgn = (-1.0) ** np.arange(n)
+    U0 = m.prim_to_cons(m.cons_to_prim(U0).at[m.i_mom].set(0.01 * sgn))
+    mid = slice(n // 4, 3 * n // 4)
+    ke0 = n * 0.5 * 1000.0 * 0.01**2  # the sum of the cells' 0.5 rho u^2 at the start
+    amp, ke = {}, {}
+    for name, riemann in (("hllc", HLLC()), ("acoustic", JumpScaledHLLC())):
+        s = eqx.tree_at(lambda s: s.riemann, solver, riemann)
+        for t1 in (2e-6, 1e-4):  # about 5 and 260 steps; the box's acoustic transit is 43 us
+            st, _ = run_to(s, U0, t1)
+            q = np.asarray(m.cons_to_prim(st.U))
+            amp[name, t1] = abs(np.mean(q[m.i_mom][mid] * sgn[mid])) / 0.01
+            ke[name, t1] = float(np.sum(0.5 * q[0] * q[m.i_mom] ** 2))
+        print(
+            f"\n{name}: checkerboard amplitude {amp[name, 2e-6]:.4f} at 2 us, "
+            f"{amp[name, 1e-4]:.2e} at 100 us; kinetic energy / initial "
+            f"{ke[name, 2e-6] / ke0:.4f}, {ke[name, 1e-4] / ke0:.2e}"
+        )
+    for k, v in ke.items():
+        assert v <= ke0 * (1 + 1e-9), k
+    assert amp["hllc", 2e-6] < 0.1
+    assert amp["acoustic", 2e-6] > 0.99
