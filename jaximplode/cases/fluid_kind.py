@@ -16,7 +16,8 @@ Fields (all SI) — see the README section "Case files" for the full reference:
 - ``boundaries.<axis>_lo`` / ``<axis>_hi``: ``wall`` | ``symmetry`` | ``axis`` |
   ``transmissive`` | ``periodic`` | ``nonreflecting`` | ``pressure``; ``far_pressure`` (Pa);
   ``pressure_times`` (s) / ``pressure_values`` (Pa) for ``pressure`` faces.
-- ``numerics``: ``cfl``, ``reconstruction``, ``limiter``, ``riemann``, ``stepper``,
+- ``numerics``: ``cfl``, ``reconstruction``, ``limiter``, ``riemann`` (``hllc`` |
+  ``jump-scaled``), ``stepper``,
   ``kapila``, ``alpha_min``, ``dt`` (0 = CFL), ``block_steps``.
 - ``run``: ``t_end`` (s), ``snapshots`` (count), ``max_steps``.
 - ``sensors.<name>``: position (m).
@@ -38,7 +39,7 @@ from ..fluid.diagnostics import Sensors
 from ..fluid.fill import Box, ClosedCurve, Cylinder, HalfSpace, Sphere, volume_fraction
 from ..fluid.model import FluidModel
 from ..fluid.reconstruction import MUSCL, FirstOrder, Minmod, MonotonizedCentral, VanLeer
-from ..fluid.riemann import HLLC
+from ..fluid.riemann import HLLC, JumpScaledHLLC
 from ..fluid.solver import SSPRK2, SSPRK3, FluidSolver, ForwardEuler
 from ..grid import Grid, progressive_nodes
 from ..output import RunOutput
@@ -293,8 +294,8 @@ def build(case, dtype="float32"):
         raise InputError("numerics.reconstruction", num["reconstruction"], "muscl, first-order")
     if num["limiter"] not in LIMITERS:
         raise InputError("numerics.limiter", num["limiter"], ", ".join(LIMITERS))
-    if num["riemann"] != "hllc":
-        raise InputError("numerics.riemann", num["riemann"], "hllc")
+    if num["riemann"] not in ("hllc", "jump-scaled"):
+        raise InputError("numerics.riemann", num["riemann"], "hllc, jump-scaled")
     if num["stepper"] not in STEPPERS:
         raise InputError("numerics.stepper", num["stepper"], ", ".join(STEPPERS))
     amin = _num("numerics.alpha_min", num["alpha_min"], 0, 0.1, accepted="in (0, 0.1]")
@@ -381,7 +382,7 @@ def build(case, dtype="float32"):
         grid,
         tuple(bcs),
         reconstruction=rec,
-        riemann=HLLC(),
+        riemann=HLLC() if num["riemann"] == "hllc" else JumpScaledHLLC(),
         stepper=STEPPERS[num["stepper"]](),
         cfl=cfl,
         dt_fixed=None if dt_fixed == 0 else jnp.asarray(dt_fixed, dt),

@@ -85,7 +85,13 @@ IMPLOSION_DEFAULTS: dict = {
         "fluid": "axisymmetric",
         "sectors": 16,
     },
-    "numerics": {"cfl": 0.5, "reconstruction": "muscl", "limiter": "van-leer", "block_steps": 200},
+    "numerics": {
+        "cfl": 0.5,
+        "reconstruction": "muscl",
+        "limiter": "van-leer",
+        "riemann": "auto",
+        "block_steps": 200,
+    },
     "run": {"t_end": 0.006, "snapshots": 6, "deflection": 0.1, "max_steps": 2_000_000},
     "calibration": {
         "target_collapse_pressure": 0.0,
@@ -251,6 +257,8 @@ def validate(case):
     cfl = float(case["numerics"]["cfl"])
     if not 0 < cfl <= 1:
         raise InputError("numerics.cfl", cfl, "a Courant number in (0, 1]")
+    if case["numerics"]["riemann"] not in RIEMANN:
+        raise InputError("numerics.riemann", case["numerics"]["riemann"], ", ".join(RIEMANN))
     if not float(case["run"]["t_end"]) > 0:
         raise InputError("run.t_end", case["run"]["t_end"], "> 0 s")
     cal = case["calibration"]
@@ -385,6 +393,23 @@ def _dtype(name):
     return jnp.float64 if name == "float64" else jnp.float32
 
 
+RIEMANN = ("auto", "hllc", "jump-scaled")
+
+
+def riemann_solver(case):
+    """The fluid's Riemann solver of `case` (``numerics.riemann``): ``"hllc"``, or
+    ``"jump-scaled"`` (:class:`~jaximplode.fluid.riemann.JumpScaledHLLC`, HLLC without the
+    velocity-jump dissipation where the jump is not acoustic); ``"auto"`` is HLLC in mode
+    (b), the validated path, and the jump-scaled solver in mode (a), whose lobes the fluid
+    carries (README, "Mode (a)")."""
+    from ..fluid.riemann import HLLC, JumpScaledHLLC
+
+    name = case["numerics"]["riemann"]
+    if name == "auto":
+        name = "jump-scaled" if case["coupling"]["fluid"] == "3d" else "hllc"
+    return JumpScaledHLLC() if name == "jump-scaled" else HLLC()
+
+
 def build_coupled(
     case, dtype, shell_x0, shell_hist0, p_hold, *, thickness=None, E=None, ovality=None
 ):
@@ -432,7 +457,9 @@ def build_coupled(
     if num["reconstruction"] not in ("muscl", "first-order"):
         raise InputError("numerics.reconstruction", num["reconstruction"], "muscl, first-order")
     rec = MUSCL(lim[num["limiter"]]()) if num["reconstruction"] == "muscl" else FirstOrder()
-    fluid = FluidSolver(model, grid, bcs, reconstruction=rec, cfl=float(num["cfl"]))
+    fluid = FluidSolver(
+        model, grid, bcs, reconstruction=rec, riemann=riemann_solver(case), cfl=float(num["cfl"])
+    )
     # the shell, in the fluid's frame (its axis the fluid's axis, its low cap at z_a)
     c = copy.deepcopy(case)
     c["solver"]["dtype"] = dtype
@@ -695,7 +722,9 @@ def run(case, *, dtype="float32", progress=False, log=None) -> RunOutput:
     if case["coupling"]["fluid"] == "3d":
         from ..coupling.coupled_polar import to_polar
 
-        cs, st0, sensors = to_polar(cs, st0, int(case["coupling"]["sectors"]), sensors)
+        cs, st0, sensors = to_polar(
+            cs, st0, int(case["coupling"]["sectors"]), sensors, riemann=riemann_solver(case)
+        )
         if log:
             log(
                 "coupling.fluid = 3d (mode (a)) is experimental: its lobe added mass is "

@@ -22,6 +22,7 @@ from .helpers import implosion_case
         (("tube.thickness=-0.001",), "tube.thickness"),
         (("loading.trigger_time=0",), "loading.trigger_time"),
         (("numerics.cfl=1.5",), "numerics.cfl"),
+        (("numerics.riemann=roe",), "numerics.riemann"),
         (("run.t_end=0",), "run.t_end"),
         (("loading.trigger_overpressure=-0.1",), "loading.trigger_overpressure"),
         (("coupling.phi_mix=0",), "coupling.phi_mix"),

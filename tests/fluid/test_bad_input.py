@@ -28,6 +28,7 @@ def test_bad_grids(args, field):
     [
         ({"numerics": {"cfl": 0.0}}, "numerics.cfl"),
         ({"numerics": {"cfl": 1.5}}, "numerics.cfl"),
+        ({"numerics": {"riemann": "roe"}}, "numerics.riemann"),
         ({"sensors": {"s": [2.0]}}, "sensors.s"),
         (
             {"grid": {"x": {"points": [0.0, 1.0], "cells": [10], "ratios": [-2.0]}}},
