@@ -16,7 +16,8 @@ measured values, and prints a Markdown table.
 
 Configurations: ``h8``, ``h10``, ``h13``, ``h16`` (8, 10 = default, 13 and 16 cells across
 the tube's 38.1 mm diameter, CFL 0.5); ``c03``, ``c07`` (10 cells, CFL 0.3 and 0.7);
-``f64`` (10 cells, CFL 0.5, float64). All float32 unless named.
+``f64`` (10 cells, CFL 0.5, float64); ``js`` (10 cells, the fluid's Riemann solver
+``jump-scaled``, mode (a)'s, in place of HLLC). All float32 unless named.
 """
 
 import argparse
@@ -43,6 +44,7 @@ CONFIGS = {
     "c03": (["numerics.cfl=0.3"], "float32"),
     "c07": (["numerics.cfl=0.7"], "float32"),
     "f64": ([], "float64"),
+    "js": (["numerics.riemann=jump-scaled"], "float32"),
 }
 SENSOR = "sensor2"
 
