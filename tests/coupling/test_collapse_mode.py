@@ -15,6 +15,7 @@ inward) and after the walls meet (``lobes``).
 """
 
 import numpy as np
+import pytest
 
 from jaximplode.cases import implosion_kind as IK
 from jaximplode.shell.buckling import von_mises_minimum
@@ -32,7 +33,10 @@ SETS = (
 )
 
 
+@pytest.mark.slow
 def test_short_tube_collapses_in_three_lobes():
+    """``-m slow``: 64 s alone from a cold cache, but the CI suite on two cores came to
+    20 min 11 s with it (limit 20 min)."""
     case = implosion_case("Ti_150_2", *SETS)
     out = IK.run(case, dtype="float64")
     s = out.summary
