@@ -97,6 +97,7 @@ EOS_PARAMS = {
 
 LIMITERS = {"van-leer": VanLeer, "minmod": Minmod, "mc": MonotonizedCentral}
 STEPPERS = {"ssprk3": SSPRK3, "ssprk2": SSPRK2, "euler": ForwardEuler}
+RIEMANN_SOLVERS = {"hllc": HLLC, "jump-scaled": JumpScaledHLLC}
 BCS = {
     "wall": B.Wall,
     "symmetry": B.Symmetry,
@@ -294,8 +295,8 @@ def build(case, dtype="float32"):
         raise InputError("numerics.reconstruction", num["reconstruction"], "muscl, first-order")
     if num["limiter"] not in LIMITERS:
         raise InputError("numerics.limiter", num["limiter"], ", ".join(LIMITERS))
-    if num["riemann"] not in ("hllc", "jump-scaled"):
-        raise InputError("numerics.riemann", num["riemann"], "hllc, jump-scaled")
+    if num["riemann"] not in RIEMANN_SOLVERS:
+        raise InputError("numerics.riemann", num["riemann"], ", ".join(RIEMANN_SOLVERS))
     if num["stepper"] not in STEPPERS:
         raise InputError("numerics.stepper", num["stepper"], ", ".join(STEPPERS))
     amin = _num("numerics.alpha_min", num["alpha_min"], 0, 0.1, accepted="in (0, 0.1]")
@@ -382,7 +383,7 @@ def build(case, dtype="float32"):
         grid,
         tuple(bcs),
         reconstruction=rec,
-        riemann=HLLC() if num["riemann"] == "hllc" else JumpScaledHLLC(),
+        riemann=RIEMANN_SOLVERS[num["riemann"]](),
         stepper=STEPPERS[num["stepper"]](),
         cfl=cfl,
         dt_fixed=None if dt_fixed == 0 else jnp.asarray(dt_fixed, dt),

@@ -257,8 +257,11 @@ def validate(case):
     cfl = float(case["numerics"]["cfl"])
     if not 0 < cfl <= 1:
         raise InputError("numerics.cfl", cfl, "a Courant number in (0, 1]")
-    if case["numerics"]["riemann"] not in RIEMANN:
-        raise InputError("numerics.riemann", case["numerics"]["riemann"], ", ".join(RIEMANN))
+    from .fluid_kind import RIEMANN_SOLVERS
+
+    if case["numerics"]["riemann"] not in ("auto", *RIEMANN_SOLVERS):
+        accepted = ", ".join(("auto", *RIEMANN_SOLVERS))
+        raise InputError("numerics.riemann", case["numerics"]["riemann"], accepted)
     if not float(case["run"]["t_end"]) > 0:
         raise InputError("run.t_end", case["run"]["t_end"], "> 0 s")
     cal = case["calibration"]
@@ -393,21 +396,19 @@ def _dtype(name):
     return jnp.float64 if name == "float64" else jnp.float32
 
 
-RIEMANN = ("auto", "hllc", "jump-scaled")
-
-
 def riemann_solver(case):
-    """The fluid's Riemann solver of `case` (``numerics.riemann``): ``"hllc"``, or
-    ``"jump-scaled"`` (:class:`~jaximplode.fluid.riemann.JumpScaledHLLC`, HLLC without the
-    velocity-jump dissipation where the jump is not acoustic); ``"auto"`` is HLLC in mode
-    (b), the validated path, and the jump-scaled solver in mode (a), whose lobes the fluid
-    carries (README, "Mode (a)")."""
-    from ..fluid.riemann import HLLC, JumpScaledHLLC
+    """The fluid's Riemann solver of `case` (``numerics.riemann``): a name of
+    :data:`~jaximplode.cases.fluid_kind.RIEMANN_SOLVERS` (``"hllc"``, ``"jump-scaled"``:
+    :class:`~jaximplode.fluid.riemann.JumpScaledHLLC`, HLLC without the velocity-jump
+    dissipation where the jump is not acoustic), or ``"auto"``: HLLC in mode (b), the
+    validated path, and the jump-scaled solver in mode (a), whose lobes the fluid carries
+    (README, "Mode (a)")."""
+    from .fluid_kind import RIEMANN_SOLVERS
 
     name = case["numerics"]["riemann"]
     if name == "auto":
         name = "jump-scaled" if case["coupling"]["fluid"] == "3d" else "hllc"
-    return JumpScaledHLLC() if name == "jump-scaled" else HLLC()
+    return RIEMANN_SOLVERS[name]()
 
 
 def build_coupled(

@@ -2,11 +2,11 @@
 in its 150 mm confinement) collapses in three lobes, against the specimen's two
 (``test_collapse_coupled.py``).
 
-Ti_150_2 is the parametric study's L/D = 2 tube whose collapse elastic buckling governs (the
-predictor's 54.2 MPa is within 3.3 % of von Mises' 56.0 MPa for n = 3, below hoop yield's
-83 MPa), so its mode is a property of the tube and not of the mesh. The Al L/D = 2 tubes
-are yield-governed and wrinkle at the mesh's scale first (README, "The short tubes'
-shortening"); they are not checked here.
+Ti_150_2 is the parametric study's L/D = 2 tube whose collapse elastic buckling governs:
+the predictor's 54.2 MPa on the default mesh (54.5 MPa on this test's) is within 3.3 % of
+von Mises' 56.0 MPa for n = 3, and below hoop yield's 83 MPa. So its mode is a property of
+the tube and not of the mesh. The Al L/D = 2 tubes are yield-governed and wrinkle at the
+mesh's scale first (README, "The short tubes' shortening"); they are not checked here.
 
 The coupled run starts from the predictor's pre-collapse state; what it checks is that the
 dynamic collapse, with the water's added mass on every lobe mode, keeps the mode: the
@@ -40,10 +40,8 @@ def test_short_tube_collapses_in_three_lobes():
     case = implosion_case("Ti_150_2", *SETS)
     out = IK.run(case, dtype="float64")
     s = out.summary
-    R = (float(case["tube"]["outer_diameter"]) - float(case["tube"]["thickness"])) / 2
-    p_vm, n_vm = von_mises_minimum(
-        114e9, 0.33, R, float(case["tube"]["thickness"]), float(case["tube"]["length"])
-    )
+    R, t, L, _ = IK._shell_geometry(case)
+    p_vm, n_vm = von_mises_minimum(114e9, 0.33, R, t, L)  # Ti-6Al-4V, CASES.md
     r_min = float(np.min(out.totals["r_min"]))
     print(
         f"\nTi_150_2: predictor {s['collapse_pressure'] / 1e6:.2f} MPa, "

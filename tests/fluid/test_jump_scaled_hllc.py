@@ -39,13 +39,11 @@ def test_acoustic_jump_keeps_the_hllc_flux_and_a_pure_velocity_jump_is_removed()
         JumpScaledHLLC(sensor="other")
 
 
-def _water_case(n):
-    c = case(
-        "water-air-shock-tube",
-        grid={"x": {"points": [0.0, 1.0], "cells": [n], "ratios": [1.0]}},
-        materials={"water": dict(WATER)},
-        initial={"material": "water", "density": 1000.0, "pressure": 1.0e5, "velocity": [0.0]},
-        regions=[
+def _water_case(n, length=1.0, pressure=1.0e5, regions=None):
+    """Water (stiffened gas) at rest at `pressure` (Pa) in `n` cells over `length` (m), by
+    default with the 100 MPa | 0.1 MPa shock tube's high-pressure left half."""
+    if regions is None:
+        regions = [
             {
                 "shape": "box",
                 "lo": [0.0],
@@ -55,7 +53,14 @@ def _water_case(n):
                 "pressure": 1.0e8,
                 "velocity": [0.0],
             }
-        ],
+        ]
+    c = case(
+        "water-air-shock-tube",
+        grid={"x": {"points": [0.0, length], "cells": [n], "ratios": [1.0]}},
+        materials={"water": dict(WATER)},
+        initial={"material": "water", "density": 1000.0, "pressure": pressure, "velocity": [0.0]},
+        regions=regions,
+        sensors={},
     )
     return built(c)[:2]
 
@@ -101,15 +106,7 @@ def test_a_velocity_checkerboard_is_neutral_with_the_acoustic_sensor_and_never_g
     kinetic energy never grows. 64 cells of water at 1 MPa in a closed 64 mm box, a 1 cm/s
     checkerboard; amplitudes over the middle 32 cells."""
     n = 64
-    c = case(
-        "water-air-shock-tube",
-        grid={"x": {"points": [0.0, 0.064], "cells": [n], "ratios": [1.0]}},
-        materials={"water": dict(WATER)},
-        initial={"material": "water", "density": 1000.0, "pressure": 1.0e6, "velocity": [0.0]},
-        regions=[],
-        sensors={},
-    )
-    solver, U0 = built(c)[:2]
+    solver, U0 = _water_case(n, length=0.064, pressure=1.0e6, regions=[])
     m = solver.model
     sgn = (-1.0) ** np.arange(n)
     U0 = m.prim_to_cons(m.cons_to_prim(U0).at[m.i_mom].set(0.01 * sgn))
