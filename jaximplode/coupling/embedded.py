@@ -38,8 +38,8 @@ small cell (the fluid between the cap and the column's outer face) is pooled axi
 the cell beyond that face. The pool's extensive amounts are shared as one average state.
 Mass, momentum and energy are conserved exactly, cells that become covered hand their
 content to the pool, and the time step is that of full cells. Cells inside the body hold
-the pool state (a ghost value for the reconstruction, whose flux through closed faces is
-zero), mirrored about the wall velocity.
+the pool state (a zero-gradient ghost value for the reconstruction, whose flux through
+closed faces is zero; see :func:`ghost_fill`).
 """
 
 from __future__ import annotations
@@ -148,7 +148,12 @@ def embedded_geometry(grid, body) -> EmbeddedGeometry:
     reach_hi = has & (b.g_hi <= 0)
 
     def covered(Rc):
-        return (jnp.clip(Rc[None, :], rm, rp) ** 2 - rm**2) / ring
+        # exact 0 and 1 outside the cut ring: a fused multiply-add rounds the clipped
+        # numerator apart from `ring`, which left covered cells 1 ulp of fluid (6e-8 in
+        # float32) and their axial faces an aperture of that size
+        Rc = Rc[None, :]
+        c = (jnp.clip(Rc, rm, rp) ** 2 - rm**2) / ring
+        return jnp.where(Rc >= rp, 1.0, jnp.where(Rc <= rm, 0.0, c))
 
     cR = covered(R)
     phi = 1.0 - ell[None, :] * cR
@@ -256,11 +261,20 @@ def cut_state(q, geo):
 
 
 def ghost_fill(model, q, geo, w):
-    """Cells inside the body take their column's cut-cell state with the radial velocity
-    mirrored about the wall velocity `w` ``(nz,)`` (m/s)."""
+    """Cells inside the body take their column's cut-cell state: a zero-gradient ghost for
+    the reconstruction of the cut cell's open faces (the wall's own flux is the wall
+    Riemann problem's, and the closed faces carry none).
+
+    Not mirrored about the wall velocity `w` ``(nz,)`` (m/s, kept for the signature): a
+    mirrored ghost steepens the velocity profile the cut cell's reconstruction sees. On the
+    expanding polar body of ``tests/coupling/test_embedded_polar.py`` (``p - p0 = rho c w``,
+    at ct/R = 0.05) mirrored ghosts gave 0.9275 with mode (a)'s flux wall model and 1.0034
+    with mode (b)'s; zero-gradient ones give 1.0008 and 1.0043. Until 2026-12-14 covered
+    cells were meant to be mirrored, but the geometry's rounding left some with a fluid
+    fraction of one ulp, which skipped them: which cells were mirrored depended on the
+    compiler's fused multiply-adds and on the precision."""
+    del w
     qc = cut_state(q, geo)
-    iu = model.i_mom
-    qc = qc.at[iu].set(2.0 * w - qc[iu])
     inside = geo.phi <= 0.0
     return jnp.where(inside[None], qc[:, None], q)
 
@@ -408,9 +422,10 @@ def _mix_masks(geo, phi_mix):
     small = geo.phi < phi_mix
     to_hi = small & (cdir > 0)
     to_lo = small & (cdir < 0)
-    big = ((geo.phi >= phi_mix) | (cdir != 0)).astype(jnp.int32)
-    pool = (jnp.cumsum(big, axis=0) - big) == 0  # up to and including the first big cell
-    return to_hi, to_lo, pool
+    big = (geo.phi >= phi_mix) | (cdir != 0)
+    n_big = big.astype(jnp.int32)
+    pool = (jnp.cumsum(n_big, axis=0) - n_big) == 0  # up to and including the first big cell
+    return to_hi, to_lo, pool, pool & big
 
 
 def mix(grid, geo, Q, phi_mix=0.5):
@@ -426,7 +441,7 @@ def mix(grid, geo, Q, phi_mix=0.5):
 
 def _mix(grid, geo, Q, phi_mix):
     vol = grid.volumes() * geo.phi
-    to_hi, to_lo, pool = _mix_masks(geo, phi_mix)
+    to_hi, to_lo, pool, _ = _mix_masks(geo, phi_mix)
     moved = to_hi | to_lo
     Qa = jnp.where(moved[None], 0.0, Q) + _to_next(jnp.where(to_hi[None], Q, 0.0))
     Qa = Qa + _to_prev(jnp.where(to_lo[None], Q, 0.0))
@@ -451,16 +466,35 @@ def mix_increment(grid, geo, U0, vol0, D, phi_mix=0.5):
     step's start, m^3 per radian, and the increment `D` of the extensive amounts), returning
     ``(U, D)`` with the increment redistributed.
 
-    A cell that no pool or cap transfer touches gets ``U0 (vol0 / vol) + D / vol`` instead
-    of ``(U0 vol0 + D) / vol``: the same in real arithmetic, but exactly ``U0`` where
-    nothing flows and the volume is unchanged. In float32 the round trip through the
-    extensive amounts moved the water's density by a rounding unit (135 Pa) in about one
-    cell of three each step (measured), a drift that SSP-RK3's stages then accumulate."""
-    U, Q, (vol, to_hi, to_lo, pool) = _mix(grid, geo, U0 * vol0[None] + D, phi_mix)
-    received = _to_next(to_hi) | _to_prev(to_lo)
-    alone = jnp.sum(pool, axis=0, keepdims=True) == 1  # a pool of one cell: itself
-    plain = (~pool | alone) & ~(to_hi | to_lo | received) & (vol > 0)
-    safe = jnp.where(plain, vol, 1.0)
-    U_plain = U0 * (jnp.where(plain, vol0, 1.0) / safe)[None] + D / safe[None]
-    U = jnp.where(plain[None], U_plain, U)
-    return U, jnp.where(plain[None], D, Q - U0 * vol0[None])
+    Computed in compensated form: each mixing group (a pool, or a cap cell and the cell it
+    is handed to) is written about a reference state ``U_ref``, its destination's ``U0``,
+    so ``Q = U_ref vol0 + E`` and, the mixing being linear,
+
+        ``U = U_ref + (U_ref M(vol0 - vol) + M(E)) / V``,
+
+    with ``M`` the pooling and ``V`` the group's volume: the same in real arithmetic as
+    ``M(Q) / V``, but exactly ``U0`` where nothing flows and no volume changes, and rounded
+    once, at the end. In float32 the round trip through the extensive amounts moved the
+    water's density by a rounding unit (135 Pa) in about one cell of three each step
+    (measured), a drift that SSP-RK3's stages then accumulate; in a pool of several cells
+    (a cut cell below `phi_mix`) the pooled average ``sum(Q) / sum(V)`` rounded every stage
+    even at rest (8 quanta, 1 kPa, in 400 steps on 3.81 mm cells, against 2 with cut cells
+    that are not pooled; ``tests/coupling/test_float32.py``)."""
+    vol = grid.volumes() * geo.phi
+    to_hi, to_lo, pool, first = _mix_masks(geo, phi_mix)
+    # the pool's destination is the first big cell of its column
+    U_dest = jnp.sum(jnp.where(first[None], U0, 0.0), axis=1, keepdims=True)
+    U_ref = jnp.where(pool[None], U_dest, U0)
+    # a cap cell handed to the next (previous) column takes its receiver's reference
+    U_ref = jnp.where(to_hi[None], _to_prev(U_ref), U_ref)
+    U_ref = jnp.where(to_lo[None], _to_next(U_ref), U_ref)
+    E = (U0 - U_ref) * vol0[None] + D
+    dU = U_ref * _mix(grid, geo, (vol0 - vol)[None], phi_mix)[0] + _mix(grid, geo, E, phi_mix)[0]
+    U = U_ref + dU
+    # the redistributed increment, ``U vol - U0 vol0``, without cancelling the states
+    D_out = (U_ref - U0 + dU) * vol[None] + U0 * (vol - vol0)[None]
+    # a column the body closes completely keeps mix's mean state
+    closed = pool & (jnp.sum(jnp.where(pool, vol, 0.0), axis=0, keepdims=True) <= 0)
+    U_mix, Q_mix, _ = _mix(grid, geo, U0 * vol0[None] + D, phi_mix)
+    U = jnp.where(closed[None], U_mix, U)
+    return U, jnp.where(closed[None], Q_mix - U0 * vol0[None], D_out)

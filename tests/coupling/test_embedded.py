@@ -7,6 +7,7 @@ energy by exactly the work its wall did (mixing and moving cut cells are conserv
 body expanding at speed w drives p - p0 = rho c w (acoustic regime, within 2 %).
 """
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -227,3 +228,55 @@ def test_cap_driven_into_water_gives_rho_c_w():
     ratio = (float(np.mean(p)) - 1.0e5) / (1000.0 * c * w)
     print(f"\ncap piston: (p - p0)/(rho c w) = {ratio:.4f} three cells ahead of the cap")
     assert abs(ratio - 1.0) < 0.02
+
+
+def test_compensated_mixing_is_the_pooled_average():
+    """``mix_increment``'s compensated form (each mixing group about its destination's
+    state) against :func:`mix` of ``U0 vol0 + D`` in float64: a body with caps, moved by
+    about half a cell so that cells become covered and uncovered, pools change members and
+    the caps' cells change hands, from a state that is not uniform in its pools. Equal to
+    round-off, and the increment it returns is ``U vol - U0 vol0``."""
+    from jaximplode.coupling.embedded import mix_increment
+
+    fl = water_solver(24, 40, 0.05, 0.1)
+    rng = np.random.default_rng(3)
+    R = lambda s: 0.0213 + 0.0011 * s * np.sin(np.arange(40) / 3.0)
+    b0 = _cylinder(fl, 0.0213, (0.0311, 0.0687))
+    b0 = ColumnBody(jnp.where(b0.R > 0, jnp.asarray(R(0.0)), 0.0), b0.g_lo, b0.g_hi)
+    b1 = _cylinder(fl, 0.0213, (0.0301, 0.0697))
+    b1 = ColumnBody(jnp.where(b1.R > 0, jnp.asarray(R(1.0)), 0.0), b1.g_lo, b1.g_hi)
+    g0, g1 = embedded_geometry(fl.grid, b0), embedded_geometry(fl.grid, b1)
+    vol0 = fl.grid.volumes() * g0.phi
+    U0 = water_at(fl, 2.0e6) * (1.0 + 0.01 * rng.standard_normal((4,) + vol0.shape))
+    U0 = U0.at[1:3].set(U0[0] * rng.standard_normal((2,) + vol0.shape))  # about 1 m/s
+    D = 1e-3 * U0 * vol0[None] * rng.standard_normal(U0.shape)
+    U_ref, Q_ref = mix(fl.grid, g1, U0 * vol0[None] + D)
+    U, D_out = mix_increment(fl.grid, g1, U0, vol0, D)
+    moved = int(jnp.sum(g1.phi != g0.phi))
+    err = float(jnp.max(jnp.abs(U - U_ref) / jnp.max(jnp.abs(U_ref), axis=(1, 2), keepdims=True)))
+    Q_err = float(jnp.max(jnp.abs(U0 * vol0[None] + D_out - Q_ref)) / jnp.max(jnp.abs(Q_ref)))
+    print(f"\ncompensated mixing, {moved} cells change: state {err:.1e}, amounts {Q_err:.1e}")
+    assert moved > 10
+    assert err < 1e-13
+    assert Q_err < 1e-13
+
+
+def test_covered_and_open_cells_are_exactly_so_under_jit():
+    """Compiled, in float64 and float32: a cell wholly inside the body has a fluid fraction
+    of exactly 0 (so it is a ghost) and one wholly outside exactly 1. The fused multiply-add
+    of the cut-ring formula left one ulp in 16 of 40 covered cells of a polar test column
+    (float64) and in all four of a column on the experiment's 3.81 mm grid (float32), and
+    those skipped the ghost fill."""
+    fl = water_solver(80, 12, 0.04, 0.05)
+    rng = np.random.default_rng(5)
+    for dtype in (jnp.float64, jnp.float32):
+        r = jnp.asarray(fl.grid.nodes[0], dtype)
+        grid = type(fl.grid)((r, jnp.asarray(fl.grid.nodes[1], dtype)), fl.grid.geometry)
+        R = jnp.asarray(rng.uniform(0.005, 0.035, 12), dtype)
+        phi = np.asarray(eqx.filter_jit(embedded_geometry)(grid, R).phi)
+        rr = np.asarray(r)
+        inside = rr[1:, None] <= np.asarray(R)[None, :]
+        outside = rr[:-1, None] >= np.asarray(R)[None, :]
+        print(f"\n{np.dtype(dtype).name}: {inside.sum()} covered, {outside.sum()} open cells")
+        assert np.all(phi[inside] == 0.0)
+        assert np.all(phi[outside] == 1.0)

@@ -11,6 +11,7 @@ experiment's grid, and the validation runs' float32 and float64 results apart by
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from jaximplode.cases import implosion_kind as IK
 from jaximplode.coupling.coupled import station_area_change, station_areas
@@ -78,15 +79,19 @@ def test_water_at_rest_stays_at_rest_in_float32():
     assert drift < _quantum(water)
 
 
-def test_embedded_boundary_keeps_water_at_rest_in_float32():
+@pytest.mark.parametrize("cell", [0.0045, 0.00381])
+def test_embedded_boundary_keeps_water_at_rest_in_float32(cell):
     """The coupled fluid step with the CI tube as a fixed body (no trigger), 400 steps. The
-    pooled cut cells' averages are rounded each stage (their pool's volume is a sum), and
-    that noise reaches the neighbours as sound: measured 2 quanta in the full cells and 4
-    in all, where the convex form with the extensive round trip gave 77 in both (10.4 kPa).
-    The bound is that this noise stays at a few quanta."""
+    cut cells' noise reaches the neighbours as sound: measured 2 quanta in the full cells
+    and 2 in all, where the convex form with the extensive round trip gave 77 in both
+    (10.4 kPa). With 4.5 mm cells the cut cells (88 % water) stand alone; with 3.81 mm
+    (D/10, the tube's outer radius on a cell face) they are 27 % water and pooled with the
+    next cell out, whose pooled average ``sum(Q) / sum(V)`` rounded every stage until the
+    mixing was written about the pool's state (8 quanta, 1.06 kPa, in the full cells). The
+    bound is that this noise stays at a few quanta."""
     case = implosion_case(
         "experiment",
-        "grid.cell_size=0.0045",
+        f"grid.cell_size={cell}",
         "mesh.n_theta=16",
         "mesh.n_z=9",
         "setup.confinement_length=0.7",
@@ -120,7 +125,11 @@ def test_embedded_boundary_keeps_water_at_rest_in_float32():
     d_full = float(np.max(np.abs(p - p0)[full]))
     d_cut = float(np.max(np.abs(p - p0)[phi > 0]))
     q = _quantum(cs.fluid.model.materials[0])
-    print(f"\nembedded, float32, {STEPS} steps: full cells {d_full:.2f} Pa, all {d_cut:.1f} Pa")
+    pooled = int(np.sum((phi > 0) & (phi < 0.5)))
+    print(
+        f"\nembedded, float32, {cell * 1e3:.2f} mm cells ({pooled} pooled cut cells), "
+        f"{STEPS} steps: full cells {d_full:.2f} Pa, all {d_cut:.1f} Pa"
+    )
     assert d_full < 3 * q
     assert d_cut < 6 * q
 
