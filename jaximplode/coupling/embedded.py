@@ -493,8 +493,9 @@ def mix_increment(grid, geo, U0, vol0, D, phi_mix=0.5):
     U = U_ref + dU
     # the redistributed increment, ``U vol - U0 vol0``, without cancelling the states
     D_out = (U_ref - U0 + dU) * vol[None] + U0 * (vol - vol0)[None]
-    # a column the body closes completely keeps mix's mean state
+    # a column the body closes completely has no fluid and no reference: its cells keep
+    # their admissible start state, which no open face sees, and hold no amounts (as in
+    # mix, whose pool of no volume holds none)
     closed = pool & (jnp.sum(jnp.where(pool, vol, 0.0), axis=0, keepdims=True) <= 0)
-    U_mix, Q_mix, _ = _mix(grid, geo, U0 * vol0[None] + D, phi_mix)
-    U = jnp.where(closed[None], U_mix, U)
-    return U, jnp.where(closed[None], Q_mix - U0 * vol0[None], D_out)
+    U = jnp.where(closed[None], U0, U)
+    return U, jnp.where(closed[None], -U0 * vol0[None], D_out)
