@@ -85,6 +85,7 @@ IMPLOSION_DEFAULTS: dict = {
         "shell_safety": 0.8,
         "fluid": "axisymmetric",
         "sectors": 16,
+        "cap_load": "columns",
     },
     "numerics": {
         "cfl": 0.5,
@@ -283,6 +284,11 @@ def validate(case):
     mode = case["coupling"]["fluid"]
     if mode not in ("axisymmetric", "3d"):
         raise InputError("coupling.fluid", mode, '"axisymmetric" (mode (b)) or "3d" (mode (a))')
+    cl = case["coupling"]["cap_load"]
+    if cl not in ("columns", "fan"):
+        raise InputError(
+            "coupling.cap_load", cl, '"columns" (full end load, seen by the fluid) or "fan"'
+        )
     ns = case["coupling"]["sectors"]
     if isinstance(ns, bool) or not isinstance(ns, int) or not 4 <= ns <= 512:
         raise InputError("coupling.sectors", ns, "an integer in [4, 512]")
@@ -494,6 +500,12 @@ def build_coupled(
         dtf = float(num["cfl"]) * float(np.min(np.diff(zn).min())) / float(case["water"]["C"])
         dts = float(shell.stable_dt(float(cp["shell_safety"])))
         n_sub = max(1, math.ceil(dtf / dts))
+    caps = None
+    if cp["cap_load"] == "columns":
+        from ..coupling.caps import CapColumns
+
+        Z = jnp.stack([jnp.mean(shell.X[:, 0, 2]), jnp.mean(shell.X[:, -1, 2])])
+        caps = CapColumns.build(zn, j0, j1, Z, dt_)
     cs = CoupledSolver(
         fluid,
         shell,
@@ -505,6 +517,7 @@ def build_coupled(
         n_sub=n_sub,
         phi_mix=float(cp["phi_mix"]),
         confinement=_confinement(case, dt_),
+        caps=caps,
     )
     rho_w = _water_density_at(water, p_hold)
     q = jnp.stack(
@@ -820,6 +833,8 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         "r_min": H["r_min"],
         "r_max": H["r_max"],
         "lobes_mid": H["lobes_mid"],
+        "shortening": H["shortening"],
+        "axial_drift": H["axial_drift"],
     }
     g = cs.fluid.grid
     m = cs.fluid.model
@@ -874,6 +889,8 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         summary[f"peak_pressure_{n}"] = float(p[j])
         summary[f"peak_time_{n}"] = float(time_[j])
         summary[f"min_pressure_{n}"] = float(np.min(p))
+    summary["max_shortening"] = float(np.max(H["shortening"]))
+    summary["max_axial_drift"] = float(np.max(np.abs(H["axial_drift"])))
     m0 = float(H["fluid_mass"][0])
     m1 = float(H["fluid_mass"][-1] + H["confinement_mass"][-1])
     summary["mass_change_water"] = float((m1 - m0) / m0)

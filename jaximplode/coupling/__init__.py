@@ -1,6 +1,7 @@
 """Shell–fluid coupling: the moving embedded boundary, the added mass, the coupled step."""
 
 from .added_mass import AddedMass
+from .caps import CapColumns
 from .coupled import CoupledSolver, CoupledState, advance, column_maps, station_areas
 from .embedded import (
     ColumnBody,
@@ -15,6 +16,7 @@ from .sectors import equivalent_radii, sector_areas
 
 __all__ = [
     "AddedMass",
+    "CapColumns",
     "ColumnBody",
     "CoupledSolver",
     "CoupledState",

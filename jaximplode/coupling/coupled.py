@@ -42,6 +42,7 @@ from ..shell.collapse import lobe_count_traced
 from ..shell.dynamics import ShellState, _forces, kinetic_energy
 from ..shell.model import ShellModel
 from .added_mass import AddedMass
+from .caps import CapColumns
 from .confinement import ElasticConfinement
 from .embedded import (
     EmbeddedGeometry,
@@ -116,23 +117,37 @@ def column_maps(z_nodes, z0, length, n_z):
     return W_col, W_row, j0, j1
 
 
-def _impedance_kick(am: AddedMass, vh, f, h, G, K):
+def _impedance_kick(am: AddedMass, vh, f, h, G, K, Gc=None):
     """``(M + M_a + h/2 C) v = (M + M_a) vh + h/2 f`` with ``C = G K G^T``: ``G`` holds the
     row-area gradients ``g_k = dA_k/dx`` (one row each) and ``K`` ``(nz, nz)`` the impedance
     between row area rates. Woodbury on the row-wise added-mass solve: ``G^T (M + M_a)^-1 G``
-    is diagonal because each ``g_k`` lives on its own row."""
+    is diagonal because each ``g_k`` lives on its own row. With `Gc` ``(2, nt, nz, 3)`` the
+    caps' axial rate gradients join as two more rates (``K`` then ``(nz+2, nz+2)``): they
+    are axial, on the end rings, and the added mass is radial, so the product stays
+    diagonal."""
     y = am.kick(vh, f, h)
     u = am(G)
     alpha = jnp.sum(G * y, axis=(0, 2))
     beta = jnp.sum(G * u, axis=(0, 2))
+    if Gc is not None:
+        uc = jnp.stack([am(g) for g in Gc])
+        alpha = jnp.concatenate([alpha, jnp.sum(Gc * y[None], axis=(1, 2, 3))])
+        beta = jnp.concatenate([beta, jnp.sum(Gc * uc, axis=(1, 2, 3))])
     n = K.shape[0]
     hK = 0.5 * h * K
     coef = jnp.linalg.solve(jnp.eye(n, dtype=K.dtype) + hK * beta[None, :], hK @ alpha)
-    return (y - coef[None, :, None] * u) * am.free
+    nz = G.shape[1]
+    out = y - coef[None, :nz, None] * u
+    if Gc is not None:
+        out = out - jnp.tensordot(coef[nz:], uc, axes=1)
+    return out * am.free
 
 
-def _rates(G, v):
-    return jnp.sum(G * v, axis=(0, 2))
+def _rates(G, v, Gc=None):
+    r = jnp.sum(G * v, axis=(0, 2))
+    if Gc is None:
+        return r
+    return jnp.concatenate([r, jnp.sum(Gc * v[None], axis=(1, 2, 3))])
 
 
 def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cut, x_lo=None):
@@ -155,22 +170,25 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
     positions' rounding unit (3e-8 m at z = 0.3 m, 2e-9 m at r = 19 mm), so the plain sum
     rounds it away and the slow pre-collapse creep is frozen or exaggerated. The strains are
     then those of the true positions too (:meth:`ShellModel.strains` with `x_lo`)."""
-    W, dz = load.W, load.dz
+    dz = load.dz
+    caps = getattr(load, "caps", None)
+    Gc = None if caps is None else caps.gradients(s.x)
 
     def kmat(x, Z):
-        A = W @ station_areas(model, x)
+        A = load.column_areas(model, x)
+        Wx = load.rate_map(model, x)
         two_pi_R = 2.0 * jnp.sqrt(jnp.pi * jnp.maximum(A, jnp.finfo(x.dtype).tiny))
         d = jnp.where(A > 0, Z * dz / two_pi_R, 0.0)
-        return (W.T * d[None, :]) @ W, two_pi_R
+        return (Wx.T * d[None, :]) @ Wx, two_pi_R, Wx
 
     grad_areas = jax.grad(lambda y: jnp.sum(station_areas(model, y)))
     G0 = grad_areas(s.x)
-    K0, _ = kmat(s.x, load.Z)
+    K0, _, _ = kmat(s.x, load.Z)
     # both half-kicks take the impedance implicitly: its rate on a row, Z (perimeter) /
     # (2 pi R_eq rho_s t), grows as the section flattens (perimeter / 2 pi R_eq = 6 at 3 % of
     # the area), and an explicit first half-kick then went unstable in full wall contact
     # (measured: the shell gained 10^3 J of kinetic energy in a few steps)
-    vh = _impedance_kick(am, s.v, s.f, h, G0, K0)
+    vh = _impedance_kick(am, s.v, s.f, h, G0, K0, Gc)
     dx = h * vh
     if x_lo is None:
         x = s.x + dx
@@ -183,20 +201,25 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
         model, x, s.hist, s.eps, t, load, h, s.phi, x_lo
     )
     G1 = grad_areas(x)
-    K1, two_pi_R = kmat(x, load.Z)
-    v = _impedance_kick(am, vh, f, h, G1, K1)
-    w_col = (W @ _rates(G1, v)) / two_pi_R
+    K1, two_pi_R, W1 = kmat(x, load.Z)
+    v = _impedance_kick(am, vh, f, h, G1, K1, Gc)
+    w_col = (W1 @ _rates(G1, v, Gc)) / two_pi_R
     dry = (load.J + load.Z * w_col < p_cut) & (load.Z > 0)
     J2 = jnp.where(dry, p_cut, load.J)
-    df = load.force_of(model, x, W.T @ (dz * (J2 - load.J)))
+    if caps is None:
+        df = load.force_of(model, x, load.W.T @ (dz * (J2 - load.J)))
+    else:
+        df = load.force_of_columns(model, x, J2 - load.J)
     f, fe = f + df, fe + df
-    K1, _ = kmat(x, jnp.where(dry, 0.0, load.Z))
-    v = _impedance_kick(am, vh, f, h, G1, K1)
+    K1, _, _ = kmat(x, jnp.where(dry, 0.0, load.Z))
+    v = _impedance_kick(am, vh, f, h, G1, K1, Gc)
     Wext = s.Wext + 0.5 * jnp.sum((s.f_ext + fe) * (x - s.x if x_lo is None else dx))
     # the work the impedance forces take out of the kinetic energy of the two half-kicks,
     # -(h/4) [(v0 + vh) . f_d0(vh) + (vh + v1) . f_d1(v1)], with f_d = -G K G^T v
-    r0h, r1h = _rates(G0, vh), _rates(G1, v)
-    Wd = s.Wd + 0.25 * h * (_rates(G0, s.v + vh) @ (K0 @ r0h) + _rates(G1, vh + v) @ (K1 @ r1h))
+    r0h, r1h = _rates(G0, vh, Gc), _rates(G1, v, Gc)
+    Wd = s.Wd + 0.25 * h * (
+        _rates(G0, s.v + vh, Gc) @ (K0 @ r0h) + _rates(G1, vh + v, Gc) @ (K1 @ r1h)
+    )
     new = eqx.tree_at(
         lambda q: (
             q.x,
@@ -228,7 +251,14 @@ class StationLoad(eqx.Module):
     (Pa m), so the nodal force is ``-d(sum_k P_k A_k(x))/dx`` plus the cap pressures `p_cap`
     (Pa) on the caps. (Face-by-face nodal pressures instead average neighbouring rows, which
     hides the row-alternating breathing mode from the load: it then drew energy from the
-    fluid without bound, measured.)"""
+    fluid without bound, measured.)
+
+    With `caps` (:class:`~jaximplode.coupling.caps.CapColumns`) the caps' axial motion is
+    part of the columns' areas, so the work ``-sum_j dz_j J_j dA_j`` also holds the caps'
+    and puts the full ``J_j A_j`` of the column a cap is in on it; `p_cap` is then not
+    used. Without (mode (a)'s path and the
+    old one), the caps take `p_cap` on their fan volumes with the frame's origin as apex,
+    ``p A / 3`` per unit of axial motion, and the fluid does not see that motion."""
 
     P: jax.Array
     p_cap: jax.Array
@@ -237,6 +267,7 @@ class StationLoad(eqx.Module):
     dz: jax.Array
     J: jax.Array
     Z: jax.Array
+    caps: CapColumns | None = None
 
     def pressure(self, t, V, x):
         return self.p_mean
@@ -245,10 +276,38 @@ class StationLoad(eqx.Module):
         """Nodal forces (N) of generalized row pressures `P` alone (no caps)."""
         return -jax.grad(lambda y: jnp.sum(P * station_areas(model, y)))(x)
 
+    def force_of_columns(self, model, x, dp):
+        """Nodal forces (N) of column pressures `dp` ``(nz_f,)`` (Pa) alone: on the rows'
+        areas and, with `caps`, on the caps' swept columns."""
+        if self.caps is None:
+            return self.force_of(model, x, self.W.T @ (self.dz * dp))
+        work = lambda y: jnp.sum(self.dz * dp * self.column_areas(model, y))
+        return -jax.grad(work)(x)
+
     def force(self, model, x):
+        if self.caps is not None:
+            work = lambda y: jnp.sum(self.dz * self.J * self.column_areas(model, y))
+            return -jax.grad(work)(x)
         return area_load_force(
             model, x, lambda y: jnp.sum(self.P * station_areas(model, y)), self.p_cap
         )
+
+    def column_areas(self, model, x):
+        """The columns' areas (m^2) the fluid sees with the shell at `x` (m)."""
+        A = self.W @ station_areas(model, x)
+        if self.caps is None:
+            return A
+        return self.caps.areas(A, self.caps.displacements(x))
+
+    def rate_map(self, model, x):
+        """``(nz_f, n_rates)``: column area rates per generalised rate (the rows' area
+        rates, and with `caps` the caps' axial rates into the body, m/s)."""
+        if self.caps is None:
+            return self.W
+        e = self.caps.displacements(x)
+        A = self.W @ station_areas(model, x)
+        keep = 1.0 - self.caps.fractions(e)
+        return jnp.concatenate([self.W * keep[:, None], -self.caps.slopes(e) * A[:, None]], axis=1)
 
 
 def area_load_force(model, x, area_work, p_cap):
@@ -311,7 +370,10 @@ class CoupledSolver(eqx.Module):
     whose normal velocity the fluid's boundary takes each step), or None for a rigid wall;
     `wall_model` (static) the moving wall's Riemann velocity, see
     :func:`~jaximplode.coupling.embedded.embedded_rhs` (``"riemann"`` here; mode (a) uses
-    ``"flux"``, whose shell load is the fluid's wall pressure of the last step).
+    ``"flux"``, whose shell load is the fluid's wall pressure of the last step);
+    `caps` a :class:`~jaximplode.coupling.caps.CapColumns`, by which the caps' axial motion
+    is part of the columns' areas and the caps take the full end load (None: the caps'
+    fan-volume load, ``p A / 3``, unseen by the fluid; mode (a) still has only that).
     """
 
     fluid: FluidSolver
@@ -325,10 +387,24 @@ class CoupledSolver(eqx.Module):
     phi_mix: float = eqx.field(static=True, default=0.5)
     confinement: ElasticConfinement | None = None
     wall_model: str = eqx.field(static=True, default="riemann")
+    caps: CapColumns | None = None
 
     # -- geometry ----------------------------------------------------------------------
-    def radii(self, x):
+    def cap_areas(self):
+        """The end caps' areas ``(2,)`` (m^2): the reference end rings' (the caps are
+        rigid and keep them)."""
+        A = station_areas(self.shell, self.shell.X)
+        return jnp.stack([A[0], A[-1]])
+
+    def column_areas(self, x):
+        """The body's area (m^2) in each fluid column with the shell at `x` (m)."""
         A = self.W_col @ station_areas(self.shell, x)
+        if self.caps is None:
+            return A
+        return self.caps.areas(A, self.caps.displacements(x))
+
+    def radii(self, x):
+        A = self.column_areas(x)
         safe = jnp.where(A > 0, A, 1.0)
         return jnp.where(A > 0, jnp.sqrt(safe / jnp.pi), 0.0)
 
@@ -431,7 +507,10 @@ class CoupledSolver(eqx.Module):
         p_cap = jnp.stack([p_col[first], p_col[last]])
         p_mean = jnp.sum(jnp.where(rows, p_col, 0.0)) / jnp.sum(rows)
         Z_col = jnp.zeros_like(p_col) if Z_col is None else Z_col
-        return StationLoad(P, p_cap, p_mean, self.W_col, dz, p_col, Z_col)
+        if self.caps is None:
+            return StationLoad(P, p_cap, p_mean, self.W_col, dz, p_col, Z_col)
+        z = jnp.zeros_like(p_cap)
+        return StationLoad(P, z, p_mean, self.W_col, dz, p_col, Z_col, self.caps)
 
     def _advance_fluid(self, U, t, b0, b1, w, dt, w_cap=(0.0, 0.0), bh=None, outer=False):
         """:func:`advance_embedded` with this solver's fluid and mixing threshold."""
@@ -518,6 +597,11 @@ class CoupledSolver(eqx.Module):
         change of the precise displacement `d` (m) from positions `x0` (the difference of
         the two rounded radii is quantised in float32)."""
         dA = self.W_col @ station_area_change(x0, d)
+        if self.caps is not None:
+            e0 = self.caps.displacements(x0)
+            de = jnp.stack([jnp.mean(d[:, 0, 2]), -jnp.mean(d[:, -1, 2])])
+            A0 = self.W_col @ station_areas(self.shell, x0)
+            dA = self.caps.area_step(A0, dA, e0, de)
         R_sum = R0 + R1
         ok_w = (dt > 0) & (R_sum > 0)
         safe_dt = jnp.where(dt > 0, dt, 1.0)
@@ -594,6 +678,14 @@ class CoupledSolver(eqx.Module):
                 jnp.sum(sh.v[:, shell.n_z // 2] * self.added_mass.e_r[:, shell.n_z // 2], -1)
             ),
             "r_max": jnp.max(r_mid),
+            # the tube's axial shortening and the mean axial motion of its two ends (m)
+            "shortening": (jnp.mean(shell.X[:, -1, 2]) - jnp.mean(shell.X[:, 0, 2]))
+            - (jnp.mean(sh.x[:, -1, 2]) - jnp.mean(sh.x[:, 0, 2])),
+            "axial_drift": 0.5
+            * (
+                jnp.mean(sh.x[:, -1, 2] - shell.X[:, -1, 2])
+                + jnp.mean(sh.x[:, 0, 2] - shell.X[:, 0, 2])
+            ),
             "lobes_mid": lobe_count_traced(shell, sh.x),
             "max_speed": jnp.sqrt(jnp.max(speed2)),
             "wall_pressure_mid": jnp.mean(

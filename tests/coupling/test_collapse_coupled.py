@@ -1,8 +1,8 @@
 """A coupled collapse of the CASES.md specimen in its confinement, at coarse resolution
 (4.5 mm cells, 16 x 9 shell nodes), from the predictor's pre-collapse state through the
-collapse onset to 3.2 ms (onset at 2.62 ms; the air volume 4.9 % down; the walls have not
-met yet, so contact is checked by the slow run below, which goes on to 6 ms through full
-wall contact and the rebound).
+collapse onset to 3.2 ms (onset at 2.46 ms with the caps' full end load, 2.62 ms with the
+old p A / 3; the air volume 7 % down; the walls have not met yet, so contact is checked by
+the slow run below, which goes on to 6 ms through full wall contact and the rebound).
 
 Checks: the tube collapses (in mode 2, the specimen's); the energy balance closes, i.e. the
 work of the loading through the open end equals the change of the fluid's total energy plus
@@ -154,45 +154,142 @@ def test_energy_balance_closes_with_the_elastic_confinement():
     assert float(np.max(np.abs(res))) / scale < 0.03
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="known defect, open: the coupled load puts p A / 3 on each end cap, not p A",
-)
-def test_station_load_carries_the_full_end_load_on_the_caps():
-    """A uniform column pressure p on the coupled shell should press each end cap with
-    p A (A the cap's area), as the exact ``-p dV/dx`` does. The station load takes the caps'
-    share from their fan volumes with the fluid frame's origin as apex, which move by A/3
-    per unit of axial cap motion: measured 154.9 N against 463.2 N at 1 MPa for the
-    Al_150_2 tube. Its work is also not seen by the fluid, whose columns stay at the rows'
-    reference positions (Al_150_2 shortens by 20 mm, 41 %, when it collapses: 94 J of cap
-    work against a 73 J exchange mismatch in float64). Strict: it fails loudly once fixed."""
-    import dataclasses
-
-    import jax
+def _al_150_2_coupled(*sets):
+    """The coupled solver of a coarse ``Al_150_2`` in float64 (shell at its reference)."""
     import jax.numpy as jnp
 
     from jaximplode.cases import shell_cases as SC
-    from jaximplode.coupling.coupled import StationLoad, column_maps
 
-    case = implosion_case("Al_150_2", "grid.cell_size=0.003", "mesh.n_theta=24", "mesh.n_z=9")
+    case = implosion_case(
+        "Al_150_2", "grid.cell_size=0.003", "mesh.n_theta=24", "mesh.n_z=9", *sets
+    )
     IK.validate(case)
     shell = SC.build_model(case, contact=False)
-    rn, zn, za, zb = IK.fluid_nodes(case)
-    # the shell in the fluid's frame and the column maps, as build_coupled makes them
-    shell = dataclasses.replace(shell, X=shell.X + jnp.asarray([0.0, 0.0, za]))
-    Wc, Wr, j0, j1 = column_maps(zn, za, float(shell.length), shell.n_z)
+    hist0 = None
+    cs, st, _ = IK.build_coupled(case, "float64", shell.X, hist0, 1.0e6)
+    return cs, st, jnp
+
+
+def test_station_load_carries_the_full_end_load_on_the_caps():
+    """A uniform column pressure p on the coupled shell presses each end cap with p A (A the
+    cap's area), as the exact ``-p dV/dx`` does (``coupling.cap_load = "columns"``, the
+    default; the cap takes its end column's area). The old fan-volume load (``"fan"``) gave
+    a third of it (154.09 N against 462.27 N at 1 MPa on this tube): checked here too, so
+    the test can fail."""
+    import jax
+
+    cs, st, jnp = _al_150_2_coupled()
     p = 1.0e6
-    dz = jnp.asarray(np.diff(zn))
-    P = jnp.asarray(Wc).T @ (dz * p)
-    z = jnp.zeros_like(dz)
-    load = StationLoad(P, jnp.asarray([p, p]), p, jnp.asarray(Wc), dz, z + p, z)
-    x = shell.X
-    f = load.force(shell, x)
-    fe = -p * jax.grad(shell.volume)(x)
-    got, want = float(jnp.sum(f[:, 0, 2])), float(jnp.sum(fe[:, 0, 2]))
-    print(f"\naxial load on the low cap: station load {got:.1f} N, exact {want:.1f} N")
-    assert abs(got / want - 1.0) < 0.01
+    x = st.shell.x
+    fe = -p * jax.grad(cs.shell.volume)(x)
+    nz = cs.fluid.grid.shape[1]
+    for name, solver in (("columns", cs), ("fan", cs.__class__(*_fields(cs, caps=None)))):
+        f = solver.station_load(jnp.full(nz, p)).force(solver.shell, x)
+        for k in (0, -1):
+            got, want = float(jnp.sum(f[:, k, 2])), float(jnp.sum(fe[:, k, 2]))
+            r = got / want
+            print(f"\n{name}: cap {k}: axial load {got:.3f} N, exact {want:.3f} N ({r:.9f})")
+            if name == "columns":
+                # the cap takes its column's area, which the rows interpolate: the end
+                # ring's (the cap's) and the next row's (measured 1 - 5e-8 here)
+                assert abs(got / want - 1.0) < 1e-6
+            else:
+                assert abs(got / want - 1.0 / 3.0) < 0.01
+
+
+def _fields(cs, **over):
+    import dataclasses
+
+    return [over.get(f.name, getattr(cs, f.name)) for f in dataclasses.fields(cs)]
+
+
+def test_caps_motion_is_seen_by_the_fluid_and_its_work_is_the_loads():
+    """The caps moved axially (in and out, across column faces) change the volume the fluid
+    sees by the volume they sweep, ``A_j`` times the length swept in each column ``j``
+    (``A_j`` the column's area, computed here from the swept intervals directly), and the
+    work of the station load over a small displacement is ``-p`` times that volume change
+    (work-conjugate: the fluid's ``p dV`` is the shell's ``f . dx``). The compensated
+    column-area step equals the difference of the areas."""
+    import jax
+
+    from jaximplode.coupling.coupled import station_areas
+
+    cs, st, jnp = _al_150_2_coupled()
+    x0 = st.shell.x
+    zn = np.asarray(cs.fluid.grid.nodes[1])
+    dzf = cs.fluid.grid.widths(1)
+    A_rows = np.asarray(cs.W_col @ station_areas(cs.shell, x0))
+    Z = np.asarray(cs.caps.Z)
+    j0, j1 = int(np.argmin(np.abs(zn - Z[0]))), int(np.argmin(np.abs(zn - Z[1])))
+
+    def swept(a, b):
+        """Volume of the body in the columns over [a, b] (m^3)."""
+        lo, hi = np.maximum(zn[:-1], a), np.minimum(zn[1:], b)
+        return float(np.sum(A_rows * np.maximum(hi - lo, 0.0)))
+
+    V = lambda x: float(jnp.sum(dzf * cs.column_areas(x)))
+    V0 = V(x0)
+    for e_lo, e_hi in ((1.0e-4, 2.0e-4), (-5.0e-4, 3.0e-4), (7.3e-3, 4.1e-3), (-1e-3, -2e-3)):
+        d = jnp.zeros_like(x0).at[:, 0, 2].set(e_lo).at[:, -1, 2].set(-e_hi)
+        dV = V(x0 + d) - V0
+        want = 0.0
+        for e, Zc, j_end, sign in ((e_lo, Z[0], j0, 1.0), (e_hi, Z[1], j1 - 1, -1.0)):
+            if e >= 0:
+                want -= swept(*sorted((Zc, Zc + sign * e)))
+            else:  # moved outward: the end column widens by its own area
+                want += A_rows[j_end] * -e
+        assert abs(dV - want) < 1e-12 * abs(want) + 1e-15, (e_lo, e_hi, dV, want)
+        # the compensated step against the difference of the two
+        e0 = cs.caps.displacements(x0)
+        de = jnp.asarray([e_lo, e_hi])
+        step = cs.caps.fraction_step(e0, de)
+        diff = cs.caps.fractions(e0 + de) - cs.caps.fractions(e0)
+        assert float(jnp.max(jnp.abs(step - diff))) < 1e-12
+    # work-conjugate: a random small displacement (radial and axial, caps included)
+    key = jax.random.PRNGKey(3)
+    d = 1e-7 * jax.random.normal(key, x0.shape, x0.dtype) * cs.shell.free
+    p = 1.0e6
+    f = cs.station_load(jnp.full(dzf.shape, p)).force(cs.shell, x0)
+    dW = float(jnp.sum(f * d))
+    # central: the rows' areas are quadratic in the nodes
+    dVf = 0.5 * float(jnp.sum(dzf * (cs.column_areas(x0 + d) - cs.column_areas(x0 - d))))
+    print(f"\nwork {dW:.6e} J against -p dV {-p * dVf:.6e} J")
+    assert abs(dW + p * dVf) < 1e-6 * abs(dW)
+
+
+SHORT = (
+    "grid.cell_size=0.003",
+    "mesh.n_theta=24",
+    "mesh.n_z=9",
+    "setup.confinement_length=0.5",
+    "run.t_end=0.001",
+    "run.snapshots=2",
+)
+
+
+@pytest.mark.slow
+def test_short_tube_that_shortens_closes_its_energy_balance():
+    """``Al_150_2`` (L/D = 2, yield-governed), coarse, through its collapse, in which the
+    tube shortens by millimetres: with the caps' motion in the fluid's columns (the default
+    ``coupling.cap_load = "columns"``) the balance closes to 3 % of the work; with the old
+    fan-volume cap load (p A / 3, the motion unseen by the water) it does not. A few
+    minutes."""
+    res = {}
+    for mode in ("columns", "fan"):
+        case = implosion_case("Al_150_2", *SHORT, f"coupling.cap_load={mode}")
+        out = IK.run(case, dtype="float64")
+        r, scale = _residual(out)
+        res[mode] = float(np.max(np.abs(r))) / scale
+        print(
+            f"\nAl_150_2 coarse, cap load {mode}: loading work {scale:.1f} J, max residual "
+            f"{np.max(np.abs(r)):.2f} J = {res[mode]:.2e}; shortening "
+            f"{out.summary['max_shortening'] * 1e3:.2f} mm, status {out.status}"
+        )
+        assert out.status == "done"
+        if mode == "columns":
+            assert out.summary["max_shortening"] > 1e-3  # the caps moved by millimetres
+    assert res["columns"] < 0.03
+    assert res["fan"] > 0.03
 
 
 def test_a_loading_that_cannot_collapse_ends_no_collapse_and_is_saved(tmp_path):
