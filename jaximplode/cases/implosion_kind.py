@@ -504,8 +504,7 @@ def build_coupled(
     if cp["cap_load"] == "columns":
         from ..coupling.caps import CapColumns
 
-        Z = jnp.stack([jnp.mean(shell.X[:, 0, 2]), jnp.mean(shell.X[:, -1, 2])])
-        caps = CapColumns.build(zn, j0, j1, Z, dt_)
+        caps = CapColumns.build(zn, za, L, shell.X)
     cs = CoupledSolver(
         fluid,
         shell,

@@ -1,40 +1,40 @@
-"""The end caps' axial motion in the fluid's fixed axial columns (mode (b)).
+"""The shell's axial motion, end caps included, in the fluid's fixed axial columns (mode (b)).
 
 The fluid sees the body as one cylinder per axial column, ``A_j = sum_k W[j, k] A_k`` from
 the shell's row areas at the rows' *reference* stations (:func:`~jaximplode.coupling.
-coupled.column_maps`), and the caps stay on the fluid nodes where they start. A cap that
-moves axially by ``e`` (m, positive into the body) changes the body's volume by ``-A_c e``
-(``A_c`` the cap's area), and that change has to reach the fluid, or the cap's end load does
-work the water never gives (the shell then sees either no end load, or an end load whose
-work the fluid does not balance; ``p A / 3`` through the caps' fan volumes until
-2026-12-14, 28 % of the work of ``Al_150_2``, which shortens by 41 % as it collapses).
+coupled.column_maps`), and the caps stay on the fluid nodes where they start. When the
+shell moves axially, a segment between two node rows stretches or shortens, and a cap that
+moves by ``e`` changes the body's volume by ``-A_c e`` (``A_c`` the cap's area). That has to
+reach the fluid, or the caps' end load does work the water never gives: until 2026-12-14
+the caps took ``p A / 3`` through their fan volumes and the fluid saw nothing (8.5 % of the
+work of ``Al_150_2``, which shortens by half as it collapses, on the code of that day).
 
-Here the cap's swept volume is taken out of (or added to) the end columns of the body, as a
-change of their area, column by column from the end: with ``u_j = (e - a_j) / dz_j`` the
-fraction of column ``j`` the cap has swept (``a_j`` the column's distance from the cap's
-reference station), the column's area ``A_j`` (the rows') becomes ``A_j (1 - f_j)``,
-``f_j = clip(u_j, 0, 1)`` (the end column's unclipped below 0, so a cap that moves outward
-widens it). So
+Here each column's area is the rows' times the *axial stretch* of the shell there:
+``A_j = (W A)_j  sum_k S[j, k] l_k(x) / l_k``, with ``l_k`` the length of segment ``k``
+between rows ``k`` and ``k+1`` (the rows' mean axial positions; ``l_k`` at the reference)
+and ``S[j, k]`` the fraction of column ``j`` that segment ``k`` covers at the reference (so
+``sum_j dz_j S[j, k] = l_k``: the columns tile the body). So
 
-- the volume the fluid sees changes by ``-A_j e`` as the cap moves, ``A_j`` the area of
-  the column it is in (the cap's while the end stays round; taking the column's own area,
-  not the cap's, keeps the area positive when the sections next to the cap have collapsed,
-  as in the short tubes);
-- the load that is work-conjugate to it, ``-d/dx sum_j dz_j p_j A_j(x)``, puts the full
-  ``p_j A_j`` of the column the cap is in on the cap (the exact ``-p dV/dx`` of a uniform
-  pressure while the end column's area is the cap's), shared equally by the end ring's
-  nodes;
-- the fluid's wall velocity of those columns carries the cap's motion (its area rate), and
-  the shell's implicit impedance takes the cap's axial rate as one more generalised rate
-  (``coupled.shell_substep``).
+- the volume the fluid sees changes by ``A dl`` where a segment shortens or stretches, in
+  the columns where it does: a collapsed middle that shortens takes little volume, a cap
+  that moves in takes ``A_c e`` from the end segment's columns (the leakage measures the
+  rest, first order in the section's taper within a segment);
+- the load that is work-conjugate to it, ``-d/dx sum_j dz_j p_j A_j(x)``, gives each row
+  the axial force of the pressure on the taper of its two segments, and each cap the full
+  ``p A_c`` of its end segment's columns (the exact ``-p dV/dx`` of a uniform pressure,
+  while the end segment is round), shared equally by the end ring's nodes;
+- the fluid's wall velocity carries the axial motion (its area rate), and the shell's
+  implicit impedance takes the rows' axial rates as ``n_z`` more generalised rates
+  (``coupled.shell_substep``); no column's area goes to zero unless a segment is crushed
+  axially to nothing.
 
-What this does not model is the water's axial flow onto a moving cap: the fluid sees the
-swept volume as the end column's radius changing. That is exact in volume and work and
-first-order in geometry; it is a fair model while the shortening is a few columns (the
-specimen's elastic shortening is tens of micrometres). The embedded boundary's axially
-moving cap walls (:class:`~jaximplode.coupling.embedded.ColumnBody`) are the geometric
-model for larger motion; the coupling on them is not finished (README, "Verification
-(coupling)").
+An earlier form of this (2026-12-14, d86c3e4) took the caps' swept volume out of the end
+columns, column by column: a column swept by a cap shrank to a zero radius, a fictitious
+implosion of the end columns, whose timing made float32 and float64 part by 1.15 % in the
+validation peak. What neither models is the water's axial flow onto a moving cap: it comes
+in radially to the columns whose areas change. The embedded boundary's axially moving cap
+walls (:class:`~jaximplode.coupling.embedded.ColumnBody`) are the geometric model for that;
+the coupling on them is not finished (README, "Verification (coupling)").
 """
 
 from __future__ import annotations
@@ -48,106 +48,68 @@ __all__ = ["CapColumns"]
 
 
 class CapColumns(eqx.Module):
-    """The two end caps' share of the fluid's column areas.
+    """The shell's axial stretch in the fluid's columns.
 
-    **Fields** (each ``(nz_f,)`` over the fluid's axial columns unless noted): `a_lo`, `a_hi`
-    (m) the distance of each column's near face from the low / high cap's reference station
-    (``z_j - Z_lo`` and ``Z_hi - z_{j+1}``); `dz` (m) the column widths; `in_lo`, `in_hi`
-    (0/1) the body's columns the low / high cap may sweep (the body's lower / upper half,
-    so the two never share a column); `first_lo`, `first_hi` (0/1) the end column of each
-    side (its area may also grow, as the cap moves outward); `Z` ``(2,)`` (m) the caps'
-    reference stations, the mean axial position of the shell's end rings."""
+    **Fields:** `S` ``(nz_f, n_z - 1)`` the fraction of each fluid column each shell segment
+    covers at the reference (-); `inv_len` ``(n_z - 1,)`` (1/m) the segments' reference
+    lengths, inverted."""
 
-    a_lo: jax.Array
-    a_hi: jax.Array
-    dz: jax.Array
-    in_lo: jax.Array
-    in_hi: jax.Array
-    first_lo: jax.Array
-    first_hi: jax.Array
-    Z: jax.Array
+    S: jax.Array
+    inv_len: jax.Array
 
     @classmethod
-    def build(cls, z_nodes, j0, j1, Z, dtype=None):
-        """From the fluid's axial nodes `z_nodes` (m), the body's columns ``j0 .. j1-1``
-        (host ints) and the caps' reference stations `Z` ``(2,)`` (m)."""
+    def build(cls, z_nodes, z0, length, X):
+        """From the fluid's axial nodes `z_nodes` (m, host), the body's low end `z0` and
+        length `length` (m, host; the ends on fluid nodes) and the shell's reference nodes
+        `X` (m; may be traced), whose segments' lengths the stretch is measured against
+        (so it is exactly 1 at `X`, in either precision)."""
         zn = np.asarray(z_nodes, np.float64)
-        n = zn.size - 1
-        j = np.arange(n)
-        mid = 0.5 * (j0 + j1)
-        in_lo = ((j >= j0) & (j < j1) & (j + 0.5 < mid)).astype(float)
-        in_hi = ((j >= j0) & (j < j1) & (j + 0.5 >= mid)).astype(float)
-        first_lo = (j == j0).astype(float)
-        first_hi = (j == j1 - 1).astype(float)
-        dt_ = dtype or jnp.asarray(zn).dtype
-        Z = jnp.asarray(Z, dt_)
-        zl, zh = jnp.asarray(zn[:-1], dt_), jnp.asarray(zn[1:], dt_)
-        as_ = lambda a: jnp.asarray(a, dt_)
-        return cls(
-            zl - Z[0],
-            Z[1] - zh,
-            as_(np.diff(zn)),
-            as_(in_lo),
-            as_(in_hi),
-            as_(first_lo),
-            as_(first_hi),
-            Z,
-        )
+        n_z = X.shape[1]
+        Zr = float(z0) + np.arange(n_z) * (float(length) / (n_z - 1))
+        lo = np.maximum(zn[:-1, None], Zr[None, :-1])
+        hi = np.minimum(zn[1:, None], Zr[None, 1:])
+        S = np.maximum(hi - lo, 0.0) / np.diff(zn)[:, None]
+        z = cls._rows_z(X)
+        return cls(jnp.asarray(S, X.dtype), 1.0 / (z[1:] - z[:-1]))
 
     # ------------------------------------------------------------------ kinematics
-    def displacements(self, x):
-        """``(e_lo, e_hi)`` (m): each cap's axial displacement into the body, from the mean
-        axial position of its end ring of shell nodes `x` ``(nt, nz, 3)`` (m)."""
-        return jnp.stack([jnp.mean(x[:, 0, 2]) - self.Z[0], self.Z[1] - jnp.mean(x[:, -1, 2])])
+    @staticmethod
+    def _rows_z(x):
+        return jnp.mean(x[..., 2], axis=0)
 
-    def fractions(self, e):
-        """``(nz_f,)``: the fraction of each column the two caps have swept at displacements
-        `e` ``(2,)`` (m); negative in the end column where a cap has moved outward."""
-        u_lo = (e[0] - self.a_lo) / self.dz
-        u_hi = (e[1] - self.a_hi) / self.dz
-        f_lo = jnp.where(self.first_lo > 0, jnp.minimum(u_lo, 1.0), jnp.clip(u_lo, 0.0, 1.0))
-        f_hi = jnp.where(self.first_hi > 0, jnp.minimum(u_hi, 1.0), jnp.clip(u_hi, 0.0, 1.0))
-        return f_lo * self.in_lo + f_hi * self.in_hi
+    def stretch(self, x):
+        """``(n_z - 1,)``: each segment's length over its reference length at nodes `x`."""
+        z = self._rows_z(x)
+        return (z[1:] - z[:-1]) * self.inv_len
 
-    def slopes(self, e):
-        """``(nz_f, 2)``: ``d f / d e`` (1/m) of each column's swept fraction for each cap."""
-        u_lo = (e[0] - self.a_lo) / self.dz
-        u_hi = (e[1] - self.a_hi) / self.dz
-        s_lo = jnp.where(self.first_lo > 0, u_lo < 1.0, (u_lo > 0.0) & (u_lo < 1.0))
-        s_hi = jnp.where(self.first_hi > 0, u_hi < 1.0, (u_hi > 0.0) & (u_hi < 1.0))
-        s = jnp.stack([s_lo * self.in_lo, s_hi * self.in_hi], axis=-1)
-        return s / self.dz[:, None]
+    def areas(self, A_rows, x):
+        """The columns' areas (m^2) at nodes `x` (m): the rows' column areas `A_rows`
+        ``(nz_f,)`` (m^2) times the columns' axial stretch."""
+        return A_rows * (self.S @ self.stretch(x))
 
-    def fraction_step(self, e, de):
-        """``fractions(e + de) - fractions(e)`` without the rounding of ``e + de`` where
-        both lie inside a column's linear range (in float32 the difference of two rounded
-        fractions would quantise the wall velocity)."""
-        out = 0.0
-        for k, (a, first, inside) in enumerate(
-            ((self.a_lo, self.first_lo, self.in_lo), (self.a_hi, self.first_hi, self.in_hi))
-        ):
-            u0 = (e[k] - a) / self.dz
-            du = de[k] / self.dz
-            u1 = u0 + du
-            hi = jnp.maximum(u1 - 1.0, 0.0) - jnp.maximum(u0 - 1.0, 0.0)
-            lo = jnp.maximum(-u1, 0.0) - jnp.maximum(-u0, 0.0)
-            out = out + (du - hi + jnp.where(first > 0, 0.0, lo)) * inside
-        return out
+    def area_step(self, A_rows, dA_rows, x0, d):
+        """``areas(A_rows + dA_rows, x0 + d) - areas(A_rows, x0)`` (m^2) for the precise
+        displacement `d` (m): exact, without the cancellation of two rounded stretches (in
+        float32 that would quantise the wall velocity)."""
+        dz = self._rows_z(d)
+        dl = (dz[1:] - dz[:-1]) * self.inv_len
+        return dA_rows * (self.S @ self.stretch(x0)) + (A_rows + dA_rows) * (self.S @ dl)
 
-    def areas(self, A_rows, e):
-        """The columns' areas (m^2) with the caps at `e` (m): the rows' column areas
-        `A_rows` ``(nz_f,)`` (m^2) times the fraction the body still spans."""
-        return A_rows * (1.0 - self.fractions(e))
-
-    def area_step(self, A_rows, dA_rows, e, de):
-        """``areas(A_rows + dA_rows, e + de) - areas(A_rows, e)`` (m^2), compensated."""
-        return dA_rows * (1.0 - self.fractions(e)) - (A_rows + dA_rows) * self.fraction_step(e, de)
+    def rate_map(self, W, A_rows, x):
+        """``(nz_f, 2 n_z)``: the columns' area rates per generalised rate, the rows' area
+        rates (m^2/s) and then their mean axial velocities (m/s)."""
+        n = W.shape[1]
+        D = jnp.eye(n, dtype=W.dtype)[1:] - jnp.eye(n, dtype=W.dtype)[:-1]
+        axial = (self.S * self.inv_len[None, :]) @ D
+        return jnp.concatenate(
+            [W * (self.S @ self.stretch(x))[:, None], A_rows[:, None] * axial], axis=1
+        )
 
     @staticmethod
     def gradients(x):
-        """``(2, nt, nz, 3)``: ``d e / d x`` of the two caps' displacements (1/n_theta on
-        the end rings' axial components, signed into the body)."""
-        g = jnp.zeros((2,) + x.shape, x.dtype)
-        n = x.shape[0]
-        g = g.at[0, :, 0, 2].set(1.0 / n)
-        return g.at[1, :, -1, 2].set(-1.0 / n)
+        """``(n_z, nt, nz, 3)``: the gradients of the rows' mean axial positions (1/n_theta
+        on each row's axial components)."""
+        nt, nz = x.shape[:2]
+        g = jnp.zeros((nz,) + x.shape, x.dtype)
+        k = jnp.arange(nz)
+        return g.at[k, :, k, 2].set(1.0 / nt)

@@ -121,16 +121,16 @@ def _impedance_kick(am: AddedMass, vh, f, h, G, K, Gc=None):
     """``(M + M_a + h/2 C) v = (M + M_a) vh + h/2 f`` with ``C = G K G^T``: ``G`` holds the
     row-area gradients ``g_k = dA_k/dx`` (one row each) and ``K`` ``(nz, nz)`` the impedance
     between row area rates. Woodbury on the row-wise added-mass solve: ``G^T (M + M_a)^-1 G``
-    is diagonal because each ``g_k`` lives on its own row. With `Gc` ``(2, nt, nz, 3)`` the
-    caps' axial rate gradients join as two more rates (``K`` then ``(nz+2, nz+2)``): they
-    are axial, on the end rings, and the added mass is radial, so the product stays
-    diagonal."""
+    is diagonal because each ``g_k`` lives on its own row. With `Gc` ``(n_c, nt, nz, 3)``
+    the rows' axial-rate gradients join as `n_c` more rates (``K`` then ``(nz + n_c)``
+    square): each is axial, on its own row, and the added mass is radial, so the product
+    stays diagonal."""
     y = am.kick(vh, f, h)
     u = am(G)
     alpha = jnp.sum(G * y, axis=(0, 2))
     beta = jnp.sum(G * u, axis=(0, 2))
     if Gc is not None:
-        uc = jnp.stack([am(g) for g in Gc])
+        uc = jax.vmap(am)(Gc)
         alpha = jnp.concatenate([alpha, jnp.sum(Gc * y[None], axis=(1, 2, 3))])
         beta = jnp.concatenate([beta, jnp.sum(Gc * uc, axis=(1, 2, 3))])
     n = K.shape[0]
@@ -297,17 +297,14 @@ class StationLoad(eqx.Module):
         A = self.W @ station_areas(model, x)
         if self.caps is None:
             return A
-        return self.caps.areas(A, self.caps.displacements(x))
+        return self.caps.areas(A, x)
 
     def rate_map(self, model, x):
         """``(nz_f, n_rates)``: column area rates per generalised rate (the rows' area
-        rates, and with `caps` the caps' axial rates into the body, m/s)."""
+        rates, and with `caps` the rows' axial velocities, m/s)."""
         if self.caps is None:
             return self.W
-        e = self.caps.displacements(x)
-        A = self.W @ station_areas(model, x)
-        keep = 1.0 - self.caps.fractions(e)
-        return jnp.concatenate([self.W * keep[:, None], -self.caps.slopes(e) * A[:, None]], axis=1)
+        return self.caps.rate_map(self.W, self.W @ station_areas(model, x), x)
 
 
 def area_load_force(model, x, area_work, p_cap):
@@ -401,7 +398,7 @@ class CoupledSolver(eqx.Module):
         A = self.W_col @ station_areas(self.shell, x)
         if self.caps is None:
             return A
-        return self.caps.areas(A, self.caps.displacements(x))
+        return self.caps.areas(A, x)
 
     def radii(self, x):
         A = self.column_areas(x)
@@ -598,10 +595,8 @@ class CoupledSolver(eqx.Module):
         the two rounded radii is quantised in float32)."""
         dA = self.W_col @ station_area_change(x0, d)
         if self.caps is not None:
-            e0 = self.caps.displacements(x0)
-            de = jnp.stack([jnp.mean(d[:, 0, 2]), -jnp.mean(d[:, -1, 2])])
             A0 = self.W_col @ station_areas(self.shell, x0)
-            dA = self.caps.area_step(A0, dA, e0, de)
+            dA = self.caps.area_step(A0, dA, x0, d)
         R_sum = R0 + R1
         ok_w = (dt > 0) & (R_sum > 0)
         safe_dt = jnp.where(dt > 0, dt, 1.0)

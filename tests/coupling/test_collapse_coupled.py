@@ -204,47 +204,36 @@ def _fields(cs, **over):
 
 
 def test_caps_motion_is_seen_by_the_fluid_and_its_work_is_the_loads():
-    """The caps moved axially (in and out, across column faces) change the volume the fluid
-    sees by the volume they sweep, ``A_j`` times the length swept in each column ``j``
-    (``A_j`` the column's area, computed here from the swept intervals directly), and the
-    work of the station load over a small displacement is ``-p`` times that volume change
-    (work-conjugate: the fluid's ``p dV`` is the shell's ``f . dx``). The compensated
-    column-area step equals the difference of the areas."""
+    """Axial motion of the shell (a cap moved in or out by up to 7 mm, across column faces;
+    the whole tube shortened by 10 %) changes the volume the fluid sees as it changes the
+    shell's exact enclosed volume (``ShellModel.volume``, the closed surface's flux), and
+    the work of the station load over a small displacement is ``-p`` times the fluid's
+    volume change (work-conjugate: the fluid's ``p dV`` is the shell's ``f . dx``). The
+    compensated column-area step equals the difference of the areas."""
     import jax
 
     from jaximplode.coupling.coupled import station_areas
 
     cs, st, jnp = _al_150_2_coupled()
     x0 = st.shell.x
-    zn = np.asarray(cs.fluid.grid.nodes[1])
     dzf = cs.fluid.grid.widths(1)
-    A_rows = np.asarray(cs.W_col @ station_areas(cs.shell, x0))
-    Z = np.asarray(cs.caps.Z)
-    j0, j1 = int(np.argmin(np.abs(zn - Z[0]))), int(np.argmin(np.abs(zn - Z[1])))
-
-    def swept(a, b):
-        """Volume of the body in the columns over [a, b] (m^3)."""
-        lo, hi = np.maximum(zn[:-1], a), np.minimum(zn[1:], b)
-        return float(np.sum(A_rows * np.maximum(hi - lo, 0.0)))
-
     V = lambda x: float(jnp.sum(dzf * cs.column_areas(x)))
-    V0 = V(x0)
-    for e_lo, e_hi in ((1.0e-4, 2.0e-4), (-5.0e-4, 3.0e-4), (7.3e-3, 4.1e-3), (-1e-3, -2e-3)):
-        d = jnp.zeros_like(x0).at[:, 0, 2].set(e_lo).at[:, -1, 2].set(-e_hi)
-        dV = V(x0 + d) - V0
-        want = 0.0
-        for e, Zc, j_end, sign in ((e_lo, Z[0], j0, 1.0), (e_hi, Z[1], j1 - 1, -1.0)):
-            if e >= 0:
-                want -= swept(*sorted((Zc, Zc + sign * e)))
-            else:  # moved outward: the end column widens by its own area
-                want += A_rows[j_end] * -e
-        assert abs(dV - want) < 1e-12 * abs(want) + 1e-15, (e_lo, e_hi, dV, want)
-        # the compensated step against the difference of the two
-        e0 = cs.caps.displacements(x0)
-        de = jnp.asarray([e_lo, e_hi])
-        step = cs.caps.fraction_step(e0, de)
-        diff = cs.caps.fractions(e0 + de) - cs.caps.fractions(e0)
-        assert float(jnp.max(jnp.abs(step - diff))) < 1e-12
+    Vs = lambda x: float(cs.shell.volume(x))
+    z = x0[..., 2]
+    zm = 0.5 * (float(jnp.min(z)) + float(jnp.max(z)))
+    moves = [
+        jnp.zeros_like(x0).at[:, 0, 2].set(e_lo).at[:, -1, 2].set(-e_hi)
+        for e_lo, e_hi in ((1.0e-4, 2.0e-4), (-5.0e-4, 3.0e-4), (7.3e-3, 4.1e-3), (-1e-3, -2e-3))
+    ]
+    moves.append(jnp.zeros_like(x0).at[..., 2].set(-0.1 * (z - zm)))
+    A0 = cs.W_col @ station_areas(cs.shell, x0)
+    for d in moves:
+        dV, want = V(x0 + d) - V(x0), Vs(x0 + d) - Vs(x0)
+        print(f"\naxial move: fluid volume change {dV:.6e} m^3, shell's {want:.6e}")
+        assert abs(dV / want - 1.0) < 1e-6
+        step = cs.caps.area_step(A0, jnp.zeros_like(A0), x0, d)
+        diff = cs.column_areas(x0 + d) - cs.column_areas(x0)
+        assert float(jnp.max(jnp.abs(step - diff))) < 1e-12 * float(jnp.max(A0))
     # work-conjugate: a random small displacement (radial and axial, caps included)
     key = jax.random.PRNGKey(3)
     d = 1e-7 * jax.random.normal(key, x0.shape, x0.dtype) * cs.shell.free
