@@ -104,12 +104,3 @@ class CapColumns(eqx.Module):
         return jnp.concatenate(
             [W * (self.S @ self.stretch(x))[:, None], A_rows[:, None] * axial], axis=1
         )
-
-    @staticmethod
-    def gradients(x):
-        """``(n_z, nt, nz, 3)``: the gradients of the rows' mean axial positions (1/n_theta
-        on each row's axial components)."""
-        nt, nz = x.shape[:2]
-        g = jnp.zeros((nz,) + x.shape, x.dtype)
-        k = jnp.arange(nz)
-        return g.at[k, :, k, 2].set(1.0 / nt)

@@ -117,37 +117,38 @@ def column_maps(z_nodes, z0, length, n_z):
     return W_col, W_row, j0, j1
 
 
-def _impedance_kick(am: AddedMass, vh, f, h, G, K, Gc=None):
+def _impedance_kick(am: AddedMass, vh, f, h, G, K, axial=False):
     """``(M + M_a + h/2 C) v = (M + M_a) vh + h/2 f`` with ``C = G K G^T``: ``G`` holds the
     row-area gradients ``g_k = dA_k/dx`` (one row each) and ``K`` ``(nz, nz)`` the impedance
     between row area rates. Woodbury on the row-wise added-mass solve: ``G^T (M + M_a)^-1 G``
-    is diagonal because each ``g_k`` lives on its own row. With `Gc` ``(n_c, nt, nz, 3)``
-    the rows' axial-rate gradients join as `n_c` more rates (``K`` then ``(nz + n_c)``
-    square): each is axial, on its own row, and the added mass is radial, so the product
-    stays diagonal."""
+    is diagonal because each ``g_k`` lives on its own row. With `axial` the rows' mean
+    axial velocities join as ``nz`` more rates (``K`` then ``(2 nz, 2 nz)``): the gradient
+    of row ``k``'s is ``1/n_theta`` on its axial components, and the added mass is radial,
+    so ``(M + M_a)^-1`` of it is ``1/(n_theta m)`` there and the product stays diagonal
+    (closed forms below, no field per rate)."""
     y = am.kick(vh, f, h)
     u = am(G)
     alpha = jnp.sum(G * y, axis=(0, 2))
     beta = jnp.sum(G * u, axis=(0, 2))
-    if Gc is not None:
-        uc = jax.vmap(am)(Gc)
-        alpha = jnp.concatenate([alpha, jnp.sum(Gc * y[None], axis=(1, 2, 3))])
-        beta = jnp.concatenate([beta, jnp.sum(Gc * uc, axis=(1, 2, 3))])
+    nt, nz = G.shape[:2]
+    if axial:
+        ua = am.free[..., 2] / (nt * am.mass)  # (M + M_a)^-1 of each axial gradient
+        alpha = jnp.concatenate([alpha, jnp.mean(y[..., 2], axis=0)])
+        beta = jnp.concatenate([beta, jnp.sum(ua, axis=0) / nt])
     n = K.shape[0]
     hK = 0.5 * h * K
     coef = jnp.linalg.solve(jnp.eye(n, dtype=K.dtype) + hK * beta[None, :], hK @ alpha)
-    nz = G.shape[1]
     out = y - coef[None, :nz, None] * u
-    if Gc is not None:
-        out = out - jnp.tensordot(coef[nz:], uc, axes=1)
+    if axial:
+        out = out.at[..., 2].add(-coef[None, nz:] * ua)
     return out * am.free
 
 
-def _rates(G, v, Gc=None):
+def _rates(G, v, axial=False):
     r = jnp.sum(G * v, axis=(0, 2))
-    if Gc is None:
+    if not axial:
         return r
-    return jnp.concatenate([r, jnp.sum(Gc * v[None], axis=(1, 2, 3))])
+    return jnp.concatenate([r, jnp.mean(v[..., 2], axis=0)])
 
 
 def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cut, x_lo=None):
@@ -172,7 +173,7 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
     then those of the true positions too (:meth:`ShellModel.strains` with `x_lo`)."""
     dz = load.dz
     caps = getattr(load, "caps", None)
-    Gc = None if caps is None else caps.gradients(s.x)
+    axial = caps is not None  # the rows' axial velocities as more rates (static)
 
     def kmat(x, Z):
         A = load.column_areas(model, x)
@@ -188,7 +189,7 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
     # (2 pi R_eq rho_s t), grows as the section flattens (perimeter / 2 pi R_eq = 6 at 3 % of
     # the area), and an explicit first half-kick then went unstable in full wall contact
     # (measured: the shell gained 10^3 J of kinetic energy in a few steps)
-    vh = _impedance_kick(am, s.v, s.f, h, G0, K0, Gc)
+    vh = _impedance_kick(am, s.v, s.f, h, G0, K0, axial)
     dx = h * vh
     if x_lo is None:
         x = s.x + dx
@@ -202,8 +203,8 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
     )
     G1 = grad_areas(x)
     K1, two_pi_R, W1 = kmat(x, load.Z)
-    v = _impedance_kick(am, vh, f, h, G1, K1, Gc)
-    w_col = (W1 @ _rates(G1, v, Gc)) / two_pi_R
+    v = _impedance_kick(am, vh, f, h, G1, K1, axial)
+    w_col = (W1 @ _rates(G1, v, axial)) / two_pi_R
     dry = (load.J + load.Z * w_col < p_cut) & (load.Z > 0)
     J2 = jnp.where(dry, p_cut, load.J)
     if caps is None:
@@ -212,13 +213,13 @@ def shell_substep(model: ShellModel, s: ShellState, load, h, am: AddedMass, p_cu
         df = load.force_of_columns(model, x, J2 - load.J)
     f, fe = f + df, fe + df
     K1, _, _ = kmat(x, jnp.where(dry, 0.0, load.Z))
-    v = _impedance_kick(am, vh, f, h, G1, K1, Gc)
+    v = _impedance_kick(am, vh, f, h, G1, K1, axial)
     Wext = s.Wext + 0.5 * jnp.sum((s.f_ext + fe) * (x - s.x if x_lo is None else dx))
     # the work the impedance forces take out of the kinetic energy of the two half-kicks,
     # -(h/4) [(v0 + vh) . f_d0(vh) + (vh + v1) . f_d1(v1)], with f_d = -G K G^T v
-    r0h, r1h = _rates(G0, vh, Gc), _rates(G1, v, Gc)
+    r0h, r1h = _rates(G0, vh, axial), _rates(G1, v, axial)
     Wd = s.Wd + 0.25 * h * (
-        _rates(G0, s.v + vh, Gc) @ (K0 @ r0h) + _rates(G1, vh + v, Gc) @ (K1 @ r1h)
+        _rates(G0, s.v + vh, axial) @ (K0 @ r0h) + _rates(G1, vh + v, axial) @ (K1 @ r1h)
     )
     new = eqx.tree_at(
         lambda q: (
@@ -253,12 +254,12 @@ class StationLoad(eqx.Module):
     hides the row-alternating breathing mode from the load: it then drew energy from the
     fluid without bound, measured.)
 
-    With `caps` (:class:`~jaximplode.coupling.caps.CapColumns`) the caps' axial motion is
-    part of the columns' areas, so the work ``-sum_j dz_j J_j dA_j`` also holds the caps'
-    and puts the full ``J_j A_j`` of the column a cap is in on it; `p_cap` is then not
-    used. Without (mode (a)'s path and the
-    old one), the caps take `p_cap` on their fan volumes with the frame's origin as apex,
-    ``p A / 3`` per unit of axial motion, and the fluid does not see that motion."""
+    With `caps` (:class:`~jaximplode.coupling.caps.CapColumns`) the shell's axial stretch
+    is part of the columns' areas, so the work ``-sum_j dz_j J_j dA_j`` also holds the axial
+    motion and puts on each cap the full load of its end segment's columns; `p_cap` is then
+    not used. Without (mode (a)'s path and the old one), the caps take `p_cap` on their fan
+    volumes with the frame's origin as apex, ``p A / 3`` per unit of axial motion, and the
+    fluid does not see that motion."""
 
     P: jax.Array
     p_cap: jax.Array
@@ -278,7 +279,7 @@ class StationLoad(eqx.Module):
 
     def force_of_columns(self, model, x, dp):
         """Nodal forces (N) of column pressures `dp` ``(nz_f,)`` (Pa) alone: on the rows'
-        areas and, with `caps`, on the caps' swept columns."""
+        areas and, with `caps`, on their axial stretch."""
         if self.caps is None:
             return self.force_of(model, x, self.W.T @ (self.dz * dp))
         work = lambda y: jnp.sum(self.dz * dp * self.column_areas(model, y))
@@ -368,9 +369,10 @@ class CoupledSolver(eqx.Module):
     `wall_model` (static) the moving wall's Riemann velocity, see
     :func:`~jaximplode.coupling.embedded.embedded_rhs` (``"riemann"`` here; mode (a) uses
     ``"flux"``, whose shell load is the fluid's wall pressure of the last step);
-    `caps` a :class:`~jaximplode.coupling.caps.CapColumns`, by which the caps' axial motion
-    is part of the columns' areas and the caps take the full end load (None: the caps'
-    fan-volume load, ``p A / 3``, unseen by the fluid; mode (a) still has only that).
+    `caps` a :class:`~jaximplode.coupling.caps.CapColumns`, by which the shell's axial
+    stretch (its caps' motion included) is part of the columns' areas and the caps take the
+    full end load (None: the caps' fan-volume load, ``p A / 3``, unseen by the fluid; mode
+    (a) still has only that).
     """
 
     fluid: FluidSolver
@@ -387,12 +389,6 @@ class CoupledSolver(eqx.Module):
     caps: CapColumns | None = None
 
     # -- geometry ----------------------------------------------------------------------
-    def cap_areas(self):
-        """The end caps' areas ``(2,)`` (m^2): the reference end rings' (the caps are
-        rigid and keep them)."""
-        A = station_areas(self.shell, self.shell.X)
-        return jnp.stack([A[0], A[-1]])
-
     def column_areas(self, x):
         """The body's area (m^2) in each fluid column with the shell at `x` (m)."""
         A = self.W_col @ station_areas(self.shell, x)
