@@ -25,7 +25,7 @@ import json
 import jax
 import numpy as np
 
-THICKNESS = 0.0010403990060637415  # m, the calibrated wall of run (ii)
+THICKNESS = 0.0010403990060637415  # m, the calibrated wall of run (ii) with free end rings
 
 
 def main():
@@ -35,6 +35,7 @@ def main():
     ap.add_argument("--load", type=float, default=1.15, help="times 3.59 MPa")
     ap.add_argument("--t-end", type=float, default=1.8e-3, help="s")
     ap.add_argument("--dtype", choices=("float32", "float64"), default="float64")
+    ap.add_argument("--ends", choices=("free", "rigid"), default="free", help="ends.condition")
     a = ap.parse_args()
     jax.config.update("jax_enable_x64", True)
     from jaximplode.cases import shell_cases as SC
@@ -43,6 +44,9 @@ def main():
 
     case = copy.deepcopy(load_case("experiment"))
     case["tube"]["thickness"] = THICKNESS
+    # the record of this benchmark (README) is of the end rings free to warp axially, the
+    # model of its time; `--ends rigid` for the rigid caps of the default case
+    case["ends"]["condition"] = a.ends
     case["solver"]["dtype"] = a.dtype
     m = SC.build_model(case, contact=True, contact_stiffness=a.contact_stiffness)
     load = PressureRamp(p0=float(m.gas_pressure) + a.load * 3.59e6)

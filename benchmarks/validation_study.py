@@ -2,7 +2,7 @@
 
 Each configuration is one ``jaximplode run experiment`` with the fitted wall thickness set
 directly (the simulator's own calibration, ``jaximplode run experiment-calibrated``, fits
-1.0404 mm; setting it skips the 4 predictor runs of the fit) and the column's setting. From
+0.9853 mm with the default rigid caps; setting it skips the 4 predictor runs of the fit) and the column's setting. From
 each ``results.h5`` it reads: the collapse onset (the mid-section moved in by 10 % of R),
 sensor 2's trough between the onset and the first peak, the first peak and its time (the
 maximum of the run), and the energy balance's residual (``energy_ledger.residual``). It writes
@@ -17,7 +17,9 @@ measured values, and prints a Markdown table.
 Configurations: ``h8``, ``h10``, ``h13``, ``h16`` (8, 10 = default, 13 and 16 cells across
 the tube's 38.1 mm diameter, CFL 0.5); ``c03``, ``c07`` (10 cells, CFL 0.3 and 0.7);
 ``f64`` (10 cells, CFL 0.5, float64); ``js`` (10 cells, the fluid's Riemann solver
-``jump-scaled``, mode (a)'s, in place of HLLC). All float32 unless named.
+``jump-scaled``, mode (a)'s, in place of HLLC); ``free`` (10 cells, the end rings free to
+warp axially, ``ends.condition = free``, with that model's fitted 1.0404 mm). All float32
+unless named.
 """
 
 import argparse
@@ -33,7 +35,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 from energy_ledger import residual  # noqa: E402
 
-THICKNESS = 0.0010403990060637415  # m, fitted by `jaximplode run experiment-calibrated`
+THICKNESS = 0.0009852816227553798  # m, fitted by `jaximplode run experiment-calibrated`
+# the fit with the end rings free to warp axially (`ends.condition = free`, before session 12)
+THICKNESS_FREE = 0.0010403990060637415
 D = 0.0381  # m, the specimen's outer diameter (CASES.md)
 BASE = [f"tube.thickness={THICKNESS}", "run.t_end=0.008"]
 CONFIGS = {
@@ -45,6 +49,7 @@ CONFIGS = {
     "c07": (["numerics.cfl=0.7"], "float32"),
     "f64": ([], "float64"),
     "js": (["numerics.riemann=jump-scaled"], "float32"),
+    "free": (["ends.condition=free", f"tube.thickness={THICKNESS_FREE}"], "float32"),
 }
 SENSOR = "sensor2"
 

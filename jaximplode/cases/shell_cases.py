@@ -55,7 +55,9 @@ SHELL_DEFAULTS: dict = {
         "elastic": False,
     },
     "imperfections": {"ovality": 0.0, "eccentricity": 0.0, "modes": []},
-    "ends": {"condition": "free", "rotation": "pinned", "cap_mass": 0.0},
+    # rigid caps (CASES.md: press-fitted caps, "treat as rigid caps"); "free" is the classical
+    # simply supported edge of von Mises' theory, each end node sliding axially on its own
+    "ends": {"condition": "rigid", "rotation": "pinned", "cap_mass": 0.0},
     "mesh": {"n_theta": 32, "n_z": 17, "n_zeta": 5},
     "load": {"internal_pressure": 101325.0, "gas_gamma": 1.4},
     "solver": {
@@ -182,8 +184,8 @@ def validate(case: dict) -> None:
             raise InputError(f"imperfections.modes[{i}]", imp["modes"][i], "n >= 0 and m >= 0")
     _check_self_intersection(case, R, t, L, ov, ecc, modes)
     ends = case["ends"]
-    if ends["condition"] not in ("free", "held"):
-        raise InputError("ends.condition", ends["condition"], '"free" or "held"')
+    if ends["condition"] not in ("free", "rigid", "held"):
+        raise InputError("ends.condition", ends["condition"], '"free", "rigid" or "held"')
     if ends.get("rotation", "pinned") not in ("pinned", "clamped"):
         raise InputError("ends.rotation", ends["rotation"], '"pinned" or "clamped"')
     mesh = case["mesh"]

@@ -24,6 +24,8 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from jaximplode.shell.model import tie_end_rings
+
 __all__ = ["AddedMass"]
 
 
@@ -32,7 +34,8 @@ class AddedMass(eqx.Module):
 
     **Fields:** `e_r` ``(nt, nz, 3)`` the reference radial unit vectors; `mass` ``(nt, nz)``
     (kg); `m_add` ``(nt//2 + 1, nz)`` the added mass of each harmonic at each node row (kg,
-    zero for n = 0); `free` ``(nt, nz, 3)``; `sweeps` (static).
+    zero for n = 0); `free` ``(nt, nz, 3)``; `sweeps` and `tie` (static: the shell's end
+    rings translate axially as rigid caps, ``end_axial = "rigid"``).
     """
 
     e_r: jax.Array
@@ -40,6 +43,7 @@ class AddedMass(eqx.Module):
     m_add: jax.Array
     free: jax.Array
     sweeps: int = eqx.field(static=True, default=3)
+    tie: bool = eqx.field(static=True, default=False)
 
     @classmethod
     def build(cls, shell, rho, radius=None, enabled=True):
@@ -57,7 +61,7 @@ class AddedMass(eqx.Module):
         m_add = per_area[:, None] * area[None, :]
         if not enabled:
             m_add = jnp.zeros_like(m_add)
-        return cls(e_r, shell.mass, m_add, shell.free)
+        return cls(e_r, shell.mass, m_add, shell.free, tie=shell.end_axial == "rigid")
 
     def _solve(self, rhs, diag):
         nt = rhs.shape[0]
@@ -81,11 +85,16 @@ class AddedMass(eqx.Module):
         """Accelerations (m/s^2) of nodal forces `f` (N) with the added mass."""
         fr, ft = self.split(f)
         ar = self._radial_solve(fr)
-        return (ft / self.mass[..., None] + ar[..., None] * self.e_r) * self.free
+        return self.constrain(ft / self.mass[..., None] + ar[..., None] * self.e_r)
+
+    def constrain(self, a):
+        """`a` restricted to the supports' motions (:meth:`ShellModel.constrain`; the added
+        mass is radial, the rigid caps' tie axial, so the two do not mix)."""
+        return tie_end_rings(a * self.free, self.mass, self.tie)
 
     def kick(self, vh, f, h):
         """The second half-kick ``v = vh + h/2 (M + M_a)^-1 f`` (m/s)."""
-        return (vh + 0.5 * h * self(f)) * self.free
+        return self.constrain(vh + 0.5 * h * self(f))
 
     def operator(self, vr):
         """``M_a v_r`` (kg m/s per node): the added-mass momentum of a radial velocity field

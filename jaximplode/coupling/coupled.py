@@ -132,7 +132,8 @@ def _impedance_kick(am: AddedMass, vh, f, h, G, K, axial=False):
     beta = jnp.sum(G * u, axis=(0, 2))
     nt, nz = G.shape[:2]
     if axial:
-        ua = am.free[..., 2] / (nt * am.mass)  # (M + M_a)^-1 of each axial gradient
+        # (M + M_a)^-1 of each axial gradient (a rigid cap's ring moves as one: 1 / its mass)
+        ua = am.constrain(jnp.zeros_like(y).at[..., 2].set(1.0 / (nt * am.mass)))[..., 2]
         alpha = jnp.concatenate([alpha, jnp.mean(y[..., 2], axis=0)])
         beta = jnp.concatenate([beta, jnp.sum(ua, axis=0) / nt])
     n = K.shape[0]
@@ -141,7 +142,7 @@ def _impedance_kick(am: AddedMass, vh, f, h, G, K, axial=False):
     out = y - coef[None, :nz, None] * u
     if axial:
         out = out.at[..., 2].add(-coef[None, nz:] * ua)
-    return out * am.free
+    return am.constrain(out)
 
 
 def _rates(G, v, axial=False):

@@ -99,6 +99,9 @@ def _basis_slots(model: ShellModel, zero: bool, rigid_axial: bool):
                 continue
             if k == 2 and end and model.end_axial == "held":
                 continue
+            # a rigid cap's ring translates as one: no axial motion of harmonic n >= 1
+            if k == 2 and end and model.end_axial == "rigid" and not zero:
+                continue
             if k == 2 and rigid_axial and zero and j == 0:
                 continue
             slots.append((j, k))
@@ -157,7 +160,7 @@ def _potential(model: ShellModel, p):
 
 def prebuckling_state(model: ShellModel):
     """Linear axisymmetric displacement ``(nt, nz, 3)`` per unit external pressure (m/Pa)."""
-    B0 = fourier_basis(model, 0, rigid_axial=model.end_axial == "free")
+    B0 = fourier_basis(model, 0, rigid_axial=model.end_axial in ("free", "rigid"))
     K0 = _reduced(model.elastic_energy, model.X, B0)
     g = jnp.einsum("aijk,ijk->a", B0, jax.grad(model.volume)(model.X))
     return jnp.einsum("a,aijk->ijk", jnp.linalg.solve(K0, -g), B0)

@@ -153,7 +153,7 @@ def init_state(
     a virgin material (or the history `hist0`, e.g. ``CollapseResult.state_at_peak.hist`` to
     start a dynamic run from the pre-collapse equilibrium)."""
     x = model.X if x0 is None else x0
-    v = jnp.zeros_like(x) if v0 is None else v0 * model.free
+    v = jnp.zeros_like(x) if v0 is None else model.constrain(v0)
     if hist0 is None:
         hist = PlasticState.zeros(model.X.shape[:2] + (4, model.zeta.shape[0]), x.dtype)
     else:
@@ -190,15 +190,14 @@ def step(model: ShellModel, s: ShellState, load: AbstractLoad, dt, damping=0.0) 
     """One central-difference step of size `dt` (s) with mass damping `damping` (1/s)."""
     with jax.named_scope("shell_step"):
         m = model.mass[..., None]
-        free = model.free
         a = jnp.asarray(damping, s.x.dtype)
-        vh = (s.v + 0.5 * dt * (s.f / m - a * s.v)) * free
+        vh = model.constrain(s.v + 0.5 * dt * (s.f / m - a * s.v))
         x = s.x + dt * vh
         t = s.t + dt
         f, fe, hist, eps, U, Wp, Ec, V, p, phi = _forces(
             model, x, s.hist, s.eps, t, load, dt, s.phi
         )
-        v = (vh + 0.5 * dt * f / m) / (1.0 + 0.5 * a * dt) * free
+        v = model.constrain((vh + 0.5 * dt * f / m) / (1.0 + 0.5 * a * dt))
         Wext = s.Wext + 0.5 * jnp.sum((s.f_ext + fe) * (x - s.x))
         Wd = s.Wd + a * dt * jnp.sum(m * vh**2)
         up = p > s.p_peak

@@ -29,8 +29,11 @@ Internal forces are the exact virtual work of those stresses,
 **Ends.** Rigid end caps are rigid in their own plane: the end rings stay round and do not
 rotate (radial and circumferential motion held; the wall is hinged to the cap, the classical
 simply supported edge of von Mises), and the cap carries the pressure on its face. With
-``end_axial = "free"`` the end ring moves axially under that end load; with ``"held"`` it is
-fixed (the load then goes to the supports).
+``end_axial = "free"`` each end node moves axially under that end load (the classical
+simply supported edge, ``N_x`` prescribed and ``u`` free node by node); with ``"rigid"`` the
+end ring moves with its cap, a rigid body: one axial translation shared by the ring's
+nodes (the cap's tilt is held), as a cap press-fitted or welded to the wall; with
+``"held"`` it is fixed (the load then goes to the supports).
 
 **Loads.** The enclosed volume is computed exactly from the nodes (wall quads as the mean of
 their two triangulations, which is the exact flux of a bilinear patch; caps as fans to the
@@ -498,10 +501,30 @@ class ShellModel(eqx.Module):
             w2 = w2 + 8.0 * self.contact_stiffness * self.material.E / (self.material.rho * h**2)
         return safety * 2.0 / jnp.sqrt(w2)
 
+    def constrain(self, a):
+        """`a` ``(nt, nz, 3)`` (an acceleration or velocity field) restricted to the
+        supports' admissible motions: held components zeroed, and with ``end_axial =
+        "rigid"`` each end ring's axial components replaced by their mass-weighted mean
+        (the M-orthogonal projection, so ``constrain(f / m)`` is the acceleration of the
+        constrained system under forces `f` and momentum is kept)."""
+        return tie_end_rings(a * self.free, self.mass, self.end_axial == "rigid")
+
     def cross_section(self, x, j=None):
         """Nodes of the cross-section ``j`` (default mid-length): ``(nt, 3)``."""
         j = self.n_z // 2 if j is None else j
         return x[:, j]
+
+
+def tie_end_rings(a, mass, tie: bool):
+    """`a` ``(nt, nz, 3)`` with each end ring's axial components set to their mean weighted
+    by the nodal masses `mass` ``(nt, nz)`` (kg) when `tie` (static), else unchanged: the
+    end rings then translate axially as rigid bodies."""
+    if not tie or a.shape[1] < 2:
+        return a
+    m0, m1 = mass[:, 0], mass[:, -1]
+    a0 = jnp.sum(m0 * a[:, 0, 2]) / jnp.sum(m0)
+    a1 = jnp.sum(m1 * a[:, -1, 2]) / jnp.sum(m1)
+    return a.at[:, 0, 2].set(a0).at[:, -1, 2].set(a1)
 
 
 def _exclusion(thickness, radius, n_theta):
@@ -539,6 +562,8 @@ def _finish(
     n_zeta,
     dtype,
 ):
+    if end_axial not in ("free", "rigid", "held"):
+        raise ValueError(f'end_axial = {end_axial!r}: "free", "rigid" or "held"')
     zg, zw = _gauss(n_zeta)
     proto = ShellModel(
         X=X,
@@ -658,7 +683,9 @@ def make_cylinder(
       ``A cos(n (theta - phase)) sin(m pi z / L)`` (uniform in z if ``m = 0``).
     - `imperfection_field`: optional ``(n_theta, n_z, 3)`` displacement added to the nodes
       (e.g. a scaled buckling mode from :func:`jaximplode.shell.buckling_mode`).
-    - `end_axial`: ``"free"`` (caps carry the end load) or ``"held"``.
+    - `end_axial`: ``"free"`` (caps carry the end load, each end node free axially),
+      ``"rigid"`` (the same load, each end ring translating as one rigid cap) or
+      ``"held"``.
     - `end_rotation`: ``"pinned"`` (simply supported) or ``"clamped"``.
     - `gas_pressure`: initial internal gas pressure (Pa), 0 for none; `gas_gamma`.
     - `cap_mass`: mass of each end cap (kg), lumped onto its ring's axial motion.

@@ -22,7 +22,10 @@ differences), so nodes five steps apart can be perturbed together (Curtis, Powel
 rank-one part ``p_gas'(V) g g^T`` is added exactly. Rigid-body modes allowed by the supports
 (axial translation of a tube with free ends; translations and rotation of a ring) are removed by
 a penalty on their amplitude, which does not change the equilibrium because internal and
-pressure forces are exactly self-equilibrated.
+pressure forces are exactly self-equilibrated. Rigid caps (``end_axial = "rigid"``) make each
+end ring's axial DOFs one unknown, the cap's translation: the system is ``T^T K T`` with ``T``
+the 0/1 map from the unknowns to the free DOFs, and a cap's residual is its ring's total
+axial force.
 
 Why static as well as the dynamic-relaxation predictor (:mod:`~jaximplode.shell.collapse`):
 with small imperfections the buckling mode grows slowly near the bifurcation (the relaxation
@@ -141,6 +144,28 @@ class _Pattern:
     free_idx: np.ndarray  # flat full-DOF index of each free DOF
     n_free: int
     rigid: np.ndarray  # (n_rigid, 3) mode kinds present: translations e_x, e_y, e_z, rot_z
+    group: np.ndarray  # (n_free,) the unknown each free DOF is: rigid caps tie a ring's axial
+    n_red: int  # number of unknowns (n_free without rigid caps)
+    counts: np.ndarray  # (n_red,) free DOFs per unknown
+
+    def reduce(self, v):
+        """Free-DOF forces ``(..., n_free)`` to the unknowns' (``T^T v``: a tied ring's sum)."""
+        if self.n_red == self.n_free:
+            return v
+        w = jax.ops.segment_sum(jnp.moveaxis(v, -1, 0), self.group, self.n_red)
+        return jnp.moveaxis(w, 0, -1)
+
+    def reduce_matrix(self, K):
+        """``T^T K T`` of a free-DOF matrix."""
+        if self.n_red == self.n_free:
+            return K
+        return self.reduce(self.reduce(K).T).T
+
+    def expand(self, d):
+        """The unknowns' displacements ``(n_red,)`` to the free DOFs (``T d``)."""
+        if self.n_red == self.n_free:
+            return d
+        return d[self.group]
 
 
 def _pattern(model: ShellModel) -> _Pattern:
@@ -180,6 +205,15 @@ def _pattern(model: ShellModel) -> _Pattern:
     kinds = [k for k in range(3) if np.all(free[..., k])]
     if np.all(free[..., :2]):
         kinds.append(3)
+    # rigid caps: each end ring's axial DOFs are one unknown, the cap's translation
+    rep = np.arange(free_idx.size)
+    if model.end_axial == "rigid" and nz > 1:
+        comp, row = free_idx % 3, (free_idx // 3) % nz
+        for jj in (0, nz - 1):
+            members = np.flatnonzero((comp == 2) & (row == jj))
+            rep[members] = members[0]
+    _, group = np.unique(rep, return_inverse=True)
+    counts = np.bincount(group)
     return _Pattern(
         tangents=tangents,
         src=src[keep],
@@ -188,6 +222,9 @@ def _pattern(model: ShellModel) -> _Pattern:
         free_idx=free_idx,
         n_free=int(free_idx.size),
         rigid=np.asarray(kinds, dtype=np.int64),
+        group=group,
+        n_red=int(counts.size),
+        counts=counts,
     )
 
 
@@ -221,7 +258,8 @@ def _rigid_modes(x, kinds, free_idx, dtype):
 
 
 def _bordered(model: ShellModel, pat: _Pattern, x, p, hist):
-    """The bordered Newton matrix (n_free + 1)^2, the residual, V, g and the new history."""
+    """The bordered Newton matrix (n_red + 1)^2, the residual on the unknowns, V and the new
+    history."""
     V, g = jax.value_and_grad(model.volume)(x)
     pg = model.gas_pressure_at(V)
 
@@ -236,12 +274,18 @@ def _bordered(model: ShellModel, pat: _Pattern, x, p, hist):
     gf = g.reshape(-1)[pat.free_idx]
     dpg = jax.grad(model.gas_pressure_at)(V)
     K = K + dpg * jnp.outer(gf, gf)
+    K, gf = pat.reduce_matrix(K), pat.reduce(gf)
+    # the rigid modes are uniform on a tied ring: their value there is the group's mean
     M = _rigid_modes(x, pat.rigid, pat.free_idx, x.dtype)
+    if pat.n_red != pat.n_free:
+        M = pat.reduce(M) / jnp.asarray(pat.counts, x.dtype)
+        M = M / jnp.maximum(jnp.linalg.norm(M, axis=-1, keepdims=True), jnp.finfo(x.dtype).tiny)
     alpha = jnp.mean(jnp.abs(jnp.diagonal(K)))
     K = K - alpha * M.T @ M  # K = dF/dx is negative definite where stable
+    n = pat.n_red
     A = jnp.zeros((n + 1, n + 1), x.dtype)
     A = A.at[:n, :n].set(K).at[:n, n].set(-gf).at[n, :n].set(gf)
-    return A, F.reshape(-1)[pat.free_idx], V, new, U, Wp
+    return A, pat.reduce(F.reshape(-1)[pat.free_idx]), V, new, U, Wp
 
 
 @eqx.filter_jit
@@ -251,7 +295,7 @@ def _newton_iteration(model, pat, x, p, hist, V_target, tols):
     rhs = -jnp.concatenate([F, (V - V_target)[None]])
     lu, piv = jax.scipy.linalg.lu_factor(A)
     d = jax.scipy.linalg.lu_solve((lu, piv), rhs)
-    du = jnp.zeros(x.size, x.dtype).at[pat.free_idx].set(d[:-1]).reshape(x.shape)
+    du = jnp.zeros(x.size, x.dtype).at[pat.free_idx].set(pat.expand(d[:-1])).reshape(x.shape)
     norms = jnp.stack([jnp.max(jnp.abs(F)), jnp.abs(V - V_target)])
     # stability under volume control: K positive definite on the constant-volume subspace,
     # i.e. K + beta g g^T positive definite for a large beta (Finsler's lemma); a Cholesky
@@ -280,11 +324,12 @@ def _tangent_step(model, model_dot, pat, x, p, hist, hist_dot, x_held_dot, lam):
 
     def res(m, y, h):
         F, V = _residual(m, y, p, h)
-        return jnp.concatenate([F.reshape(-1)[pat.free_idx], (V - m.volume0 + lam)[None]])
+        Fr = pat.reduce(F.reshape(-1)[pat.free_idx])
+        return jnp.concatenate([Fr, (V - m.volume0 + lam)[None]])
 
     _, r_dot = jax.jvp(res, (model, x, hist), (model_dot, x_held_dot, hist_dot))
     d = jnp.linalg.solve(A, -r_dot)
-    x_dot = x_held_dot.reshape(-1).at[pat.free_idx].set(d[:-1]).reshape(x.shape)
+    x_dot = x_held_dot.reshape(-1).at[pat.free_idx].set(pat.expand(d[:-1])).reshape(x.shape)
 
     def new_hist(m, y, h):
         return m.internal_force(y, h)[1]
@@ -297,7 +342,7 @@ _PATTERNS: dict = {}
 
 
 def _pattern_cached(model):
-    key = (model.n_theta, model.n_z, np.asarray(model.free).tobytes())
+    key = (model.n_theta, model.n_z, model.end_axial, np.asarray(model.free).tobytes())
     if key not in _PATTERNS:
         _PATTERNS[key] = _pattern(model)
     return _PATTERNS[key]
@@ -525,7 +570,11 @@ def predict_collapse_static(
         if lam > st.max_lambda * lam_ref:
             status = "max-lambda"
             break
-        if sol["its"] <= st.easy_iterations and not refined:
+        # the refined increments are for the parabola's three points about the peak; past
+        # them the path may stride again (a smooth limit point's slowly falling branch
+        # otherwise takes hundreds of refined increments to reach the drop criterion)
+        past_peak = refined and len(ps) - 1 > kmax + 1
+        if sol["its"] <= st.easy_iterations and (not refined or past_peak):
             dlam = min(dlam * st.grow, st.max_increment * dlam0)
     n_iter_total = n_iter[0]
     pdots = [tk["p"] for tk in tan]

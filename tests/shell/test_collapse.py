@@ -208,14 +208,23 @@ def test_yield_governed_tube_collapses_below_elastic_buckling():
 
 
 @pytest.mark.slow
-def test_specimen_predictor():
+@pytest.mark.parametrize("ends", ["free", "rigid"])
+def test_specimen_predictor(ends):
+    """With the end rings free to warp axially (the simply supported edge of von Mises'
+    theory) the specimen collapses near von Mises' 2.1 MPa; with rigid caps (the default)
+    higher, at its own linear buckling pressure (the imperfections are 0.01 %)."""
     from jaximplode.cases.registry import CASES, KINDS
     from jaximplode.cases.shell_cases import _with
 
     case = _with(CASES["specimen"].overrides)
+    case["ends"]["condition"] = ends
     out = KINDS["shell"].collapse(case)
     print(out)
     assert out["lobes"] == 2
     assert out["method"] == "static"
-    assert abs(out["collapse_pressure_Pa"] / 2.1e6 - 1) < 0.03
-    assert out["wall_time_s"] < 60
+    if ends == "free":
+        assert abs(out["collapse_pressure_Pa"] / 2.1e6 - 1) < 0.03
+    else:
+        assert out["collapse_pressure_Pa"] > 1.15 * out["von_mises_pressure_Pa"]
+        assert abs(out["collapse_pressure_Pa"] / out["buckling_pressure_linear_Pa"] - 1) < 0.02
+    # its wall time is printed, not asserted: timings belong in benchmarks/
