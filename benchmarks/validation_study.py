@@ -2,7 +2,8 @@
 
 Each configuration is one ``jaximplode run experiment`` with the fitted wall thickness set
 directly (the simulator's own calibration, ``jaximplode run experiment-calibrated``, fits
-0.9853 mm with the default rigid caps; setting it skips the 4 predictor runs of the fit) and the column's setting. From
+0.9853 mm with the default rigid caps; setting it skips the predictor runs of the fit) and
+the column's setting. From
 each ``results.h5`` it reads: the collapse onset (the mid-section moved in by 10 % of R),
 sensor 2's trough between the onset and the first peak, the first peak and its time (the
 maximum of the run), and the energy balance's residual (``energy_ledger.residual``). It writes
