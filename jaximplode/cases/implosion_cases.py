@@ -7,6 +7,12 @@ from .registry import BuiltinCase, register_case
 
 SPECIMEN_TUBE = {"outer_diameter": 0.0381, "thickness": 0.00087, "length": 0.302}
 MEASURED = {"ovality": 1.0e-4, "eccentricity": 0.0253}
+# CASES.md section 3: the specimen's press-fitted end caps, "treat as rigid caps". The
+# parametric configurations (section 4, silent on the caps) keep the default "free" end
+# rings: with rigid caps the short tubes fold axially and the walls pass through each other
+# (Al_150_2: air mass +57 %, energy residual 9.9 %, README), which the per-section
+# self-contact cannot stop
+RIGID_CAPS = {"condition": "rigid"}
 
 register_case(
     BuiltinCase(
@@ -19,6 +25,7 @@ register_case(
             "tube": dict(SPECIMEN_TUBE),
             "material": {"name": "Al6061-T6"},
             "imperfections": dict(MEASURED),
+            "ends": dict(RIGID_CAPS),
             "setup": {"kind": "free-field"},
         },
     )
@@ -35,6 +42,7 @@ register_case(
             "tube": dict(SPECIMEN_TUBE),
             "material": {"name": "Al6061-T6"},
             "imperfections": dict(MEASURED),
+            "ends": dict(RIGID_CAPS),
             "setup": {"kind": "semi-confined", "confinement_inner_diameter": 0.178},
         },
     )
@@ -51,6 +59,7 @@ register_case(
             "tube": dict(SPECIMEN_TUBE),
             "material": {"name": "Al6061-T6"},
             "imperfections": dict(MEASURED),
+            "ends": dict(RIGID_CAPS),
             "setup": {"kind": "semi-confined", "confinement_inner_diameter": 0.178},
             "calibration": {"target_collapse_pressure": 3.59e6},
             # the collapse starts at about 2.6 ms and its first water-hammer peak arrives

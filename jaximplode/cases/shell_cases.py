@@ -55,9 +55,9 @@ SHELL_DEFAULTS: dict = {
         "elastic": False,
     },
     "imperfections": {"ovality": 0.0, "eccentricity": 0.0, "modes": []},
-    # rigid caps (CASES.md: press-fitted caps, "treat as rigid caps"); "free" is the classical
-    # simply supported edge of von Mises' theory, each end node sliding axially on its own
-    "ends": {"condition": "rigid", "rotation": "pinned", "cap_mass": 0.0},
+    # "free": the classical simply supported edge of von Mises' theory, each end node sliding
+    # axially on its own; the CASES.md specimen's cases set "rigid" (its press-fitted caps)
+    "ends": {"condition": "free", "rotation": "pinned", "cap_mass": 0.0},
     "mesh": {"n_theta": 32, "n_z": 17, "n_zeta": 5},
     "load": {"internal_pressure": 101325.0, "gas_gamma": 1.4},
     "solver": {
@@ -428,6 +428,8 @@ SPECIMEN = register_case(
             "tube": {"outer_diameter": 0.0381, "thickness": 0.00087, "length": 0.302},
             "material": {"name": "Al6061-T6"},
             "imperfections": {"ovality": 1.0e-4, "eccentricity": 0.0253},
+            # CASES.md section 3: press-fitted end caps, "treat as rigid caps"
+            "ends": {"condition": "rigid"},
         },
     )
 )

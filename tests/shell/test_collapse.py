@@ -211,8 +211,8 @@ def test_yield_governed_tube_collapses_below_elastic_buckling():
 @pytest.mark.parametrize("ends", ["free", "rigid"])
 def test_specimen_predictor(ends):
     """With the end rings free to warp axially (the simply supported edge of von Mises'
-    theory) the specimen collapses near von Mises' 2.1 MPa; with rigid caps (the default)
-    higher, at its own linear buckling pressure (the imperfections are 0.01 %)."""
+    theory) the specimen collapses near von Mises' 2.1 MPa; with rigid caps (the specimen
+    case's, CASES.md) higher, at its own linear buckling pressure (ovality 0.01 %)."""
     from jaximplode.cases.registry import CASES, KINDS
     from jaximplode.cases.shell_cases import _with
 
