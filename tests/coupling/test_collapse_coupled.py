@@ -1,8 +1,9 @@
 """A coupled collapse of the CASES.md specimen in its confinement, at coarse resolution
 (4.5 mm cells, 16 x 9 shell nodes), from the predictor's pre-collapse state through the
-collapse onset to 3.2 ms (onset at 2.46 ms with the caps' full end load, 2.62 ms with the
-old p A / 3; the air volume 7 % down; the walls have not met yet, so contact is checked by
-the slow run below, which goes on to 6 ms through full wall contact and the rebound).
+collapse onset to 3.2 ms (free end rings: onset at 2.46 ms with the caps' full end load,
+2.62 ms with the old p A / 3; the air volume 7 % down; the walls have not met yet, so
+contact is checked by the slow runs below, which use the specimen's rigid caps and go on
+to 6 ms through full wall contact and the rebound).
 
 Checks: the tube collapses (in mode 2, the specimen's); the energy balance closes, i.e. the
 work of the loading through the open end equals the change of the fluid's total energy plus
@@ -30,9 +31,16 @@ SETS = (
 )
 
 
+# the CI-sized run keeps the free end rings of its recorded numbers (session 11): with the
+# specimen's rigid caps the predictor follows a smooth limit point's falling branch and
+# the collapse reaches wall contact within 3.2 ms, which cost the CI suite minutes; the
+# slow runs below use the rigid caps
+FREE_RINGS = ("ends.condition=free",)
+
+
 @pytest.fixture(scope="module")
 def collapse():
-    case = implosion_case("experiment", *SETS)
+    case = implosion_case("experiment", *SETS, *FREE_RINGS)
     return case, IK.run(case, dtype="float64")
 
 
@@ -290,7 +298,9 @@ def test_a_loading_that_cannot_collapse_ends_no_collapse_and_is_saved(tmp_path):
 
     keep = ("run.t_end", "loading.trigger_overpressure")
     sets = tuple(s for s in SETS if not s.startswith(keep))
-    case = implosion_case("experiment", *sets, "loading.trigger_overpressure=0", "run.t_end=0.0004")
+    case = implosion_case(
+        "experiment", *sets, *FREE_RINGS, "loading.trigger_overpressure=0", "run.t_end=0.0004"
+    )
     out = IK.run(case, dtype="float64")
     assert out.status == "no-collapse"
     assert out.summary.get("collapse_time") is None  # no onset to report

@@ -162,7 +162,9 @@ def test_float32_coupled_start_has_the_float64_strains():
     low-order part (``CoupledState.x_lo``), from which the strains' stencils are taken
     apart (``ShellModel.strains(x, x_lo=...)``). Rounding the shifted positions instead gave
     a strain error of 7.6e-6, 0.9 % of the largest strain (the specimen, measured)."""
-    case = implosion_case("experiment", "mesh.n_theta=16", "mesh.n_z=9")
+    # free end rings: the cheaper predictor path (bifurcation and a short dynamic run); the
+    # start's float32 strains do not depend on the end condition
+    case = implosion_case("experiment", "mesh.n_theta=16", "mesh.n_z=9", "ends.condition=free")
     pred = IK.predict(case)
     sp = pred.state_at_peak
     p = pred.collapse_pressure_absolute
