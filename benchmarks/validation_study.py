@@ -25,7 +25,8 @@ place of the rigid wall); ``endc`` (10 cells, the open end's acoustic end correc
 an unflanged pipe, 0.6133 a = 54.6 mm, Levine & Schwinger 1948); ``s48`` (10 cells, the
 shell on 48 x 25 nodes in place of 32 x 17, 1.5 times finer both ways; it refits the wall
 thickness itself, ``jaximplode run experiment-calibrated``, since the predictor's collapse
-pressure moves with the shell mesh). All float32 unless named.
+pressure moves with the shell mesh); ``s64`` (likewise on 64 x 33 nodes, twice as fine both
+ways as the default). All float32 unless named.
 """
 
 import argparse
@@ -60,10 +61,11 @@ CONFIGS = {
     "elastic": (["setup.confinement_wall=elastic"], "float32"),
     "endc": ([f"setup.end_correction={0.6133 * 0.089}"], "float32"),
     "s48": (["mesh.n_theta=48", "mesh.n_z=25"], "float32"),
+    "s64": (["mesh.n_theta=64", "mesh.n_z=33"], "float32"),
 }
 # configurations whose shell differs from the fit's: they refit the wall thickness
 # themselves (`experiment-calibrated`) instead of taking THICKNESS
-REFIT = {"s48"}
+REFIT = {"s48", "s64"}
 SENSOR = "sensor2"
 
 

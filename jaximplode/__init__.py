@@ -5,6 +5,8 @@ The public surface (re-exports only); see the README for the command line and ca
 
 __version__ = "0.1.0"
 
+from .design import Design as Design
+from .design import ImplosionDesign as ImplosionDesign
 from .eos import IdealGas as IdealGas
 from .eos import LinearPolynomial as LinearPolynomial
 from .eos import MieGruneisen as MieGruneisen

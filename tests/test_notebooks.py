@@ -8,8 +8,11 @@ import pytest
 NB = sorted((pathlib.Path(__file__).resolve().parent.parent / "notebooks").glob("*.py"))
 
 
-# 02_shell_collapse (30 s) is slow since session 13, to keep CI in time
-_NB = [pytest.param(p, marks=pytest.mark.slow) if p.stem == "02_shell_collapse" else p for p in NB]
+# 02_shell_collapse (30 s) is slow since session 13, to keep CI in time; 03_design_gradients
+# (the coupled run's forward-mode gradient, finite differences, a vmap sweep and an optax fit;
+# minutes) is slow from the start
+SLOW = {"02_shell_collapse", "03_design_gradients"}
+_NB = [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW else p for p in NB]
 
 
 @pytest.mark.parametrize("path", _NB, ids=[p.stem for p in NB])

@@ -1,0 +1,239 @@
+"""The coupled implosion as a differentiable function of the tube's design.
+
+:class:`ImplosionDesign` wraps the whole path a designer differentiates: the design
+(:class:`Design`: wall thickness, Young's modulus, ovality) enters the shell model; the
+predictor's volume-controlled relaxation ramp (:func:`~jaximplode.shell.predict_collapse`'s
+dynamic path, a fixed number of steps) gives the pre-collapse equilibrium and the collapse
+pressure; the coupled run (mode (b), the fluid at rest at the collapse pressure, triggered
+as in ``loading``) gives the sensor histories. Everything between the design and the
+histories is traced, so ``jax.jacfwd`` gives d(peak pressure)/d(design) and ``jax.vmap``
+a sweep.
+
+What is held fixed at the nominal design (host-side numbers, chosen once in the
+constructor, so that shapes and step counts are static):
+
+- the predictor ramp's settings and its number of steps (the step at which the nominal
+  design's load peaked, plus the same ramp's peak tracking: the pre-collapse state of a
+  perturbed design is the peak of its own load history over those steps);
+- the number of shell sub-steps per fluid step (the nominal requirement times
+  ``substep_margin``: a sweep far thicker or stiffer than the nominal design needs more;
+  the run then stops with a nonzero result code, it is not silently wrong);
+- the number of coupled steps, ``n_steps`` (by default the time ``t_end`` over the nominal
+  start's time step, times ``step_margin``: the time step shrinks as the flow speeds up).
+
+Gradients are verified against central finite differences in float64
+(``tests/coupling/test_gradients.py``, forward mode, within 10 %); float32 traced runs skip
+the float32 reference split of the shell's start (``implosion_kind._float32_reference``,
+host-side only), so their start carries a membrane-strain error of order 1e-5.
+
+Reverse mode (``jax.grad``): the predictor's ramp and the coupled steps both run as outer
+scans of checkpointed inner blocks of ``checkpoint_every`` steps (``jax.checkpoint``; each
+step count rounded up to whole blocks), so reverse-mode memory grows with
+``n / checkpoint_every`` states plus one block's residuals, not with every step (without it
+the coarse test set-up's 12000 ramp steps asked for 152 GB). With three design parameters
+forward mode is the cheaper choice.
+
+Only the default mode (b) (``coupling.fluid = "axisymmetric"``) and runs without calibration
+(``calibration.target_collapse_pressure = 0``: here the thickness is the design variable).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ["Design", "ImplosionDesign"]
+
+
+class Design(eqx.Module):
+    """The tube's design, all dynamic leaves (scalars, or a leading batch axis under
+    ``jax.vmap``): `thickness` (m, the wall), `E` (Pa, Young's modulus), `ovality` (-,
+    ``(a_max - a_min)/(a_max + a_min)`` of the initial mode-2 imperfection)."""
+
+    thickness: jax.Array
+    E: jax.Array
+    ovality: jax.Array
+
+
+class ImplosionDesign:
+    """A validated implosion case as a function of its :class:`Design` (see the module
+    docstring for what is traced and what is fixed).
+
+    `case`: an ``implosion`` case dict (``jaximplode.config.load_case``/``resolve_case``
+    plus ``apply_overrides``), validated here, before any compile. `t_end` (s): the coupled
+    run's length from the trigger (default ``run.t_end``). `n_steps`: the coupled steps
+    (default from `t_end`, see above). `dtype`: ``"float64"`` (needs ``jax_enable_x64``) or
+    ``"float32"``. `checkpoint_every`: coupled steps per checkpointed block (a divisor is
+    not needed: ``n_steps`` is rounded up to whole blocks).
+
+    Host-side set-up: one nominal dynamic predictor run (to fix its step count), so the
+    constructor takes about as long as ``jaximplode collapse``.
+    """
+
+    def __init__(
+        self,
+        case: dict,
+        *,
+        t_end: float | None = None,
+        n_steps: int | None = None,
+        dtype: str = "float64",
+        checkpoint_every: int = 100,
+        substep_margin: float = 1.5,
+        step_margin: float = 1.25,
+    ):
+        from .cases import implosion_kind as IK
+        from .cases import shell_cases as SC
+        from .shell.collapse import ramp_settings
+
+        if dtype not in ("float32", "float64"):
+            raise InputError("dtype", dtype, '"float32" or "float64"')
+        if dtype == "float64" and not jax.config.jax_enable_x64:
+            raise InputError(
+                "dtype", dtype, "float64 only with jax_enable_x64 set (or pass float32)"
+            )
+        for name, v, lo in (
+            ("checkpoint_every", checkpoint_every, 1),
+            ("substep_margin", substep_margin, 1.0),
+            ("step_margin", step_margin, 1.0),
+        ):
+            if not v >= lo:
+                raise InputError(name, v, f">= {lo}")
+        IK.validate(case)
+        case = copy.deepcopy(case)
+        if case["coupling"]["fluid"] == "3d":
+            raise InputError(
+                "coupling.fluid",
+                case["coupling"]["fluid"],
+                '"axisymmetric" (mode (b)) for design runs',
+            )
+        if float(case["calibration"]["target_collapse_pressure"]) > 0:
+            raise InputError(
+                "calibration.target_collapse_pressure",
+                case["calibration"]["target_collapse_pressure"],
+                "0 for design runs (the thickness is the design variable; fit it with optax "
+                "or run `jaximplode run` for the calibration)",
+            )
+        case["solver"]["dtype"] = dtype
+        t_end = float(case["run"]["t_end"]) if t_end is None else float(t_end)
+        if not t_end > 0:
+            raise InputError("t_end", t_end, "> 0 s")
+        if n_steps is not None and not (isinstance(n_steps, int) and n_steps >= 1):
+            raise InputError("n_steps", n_steps, "an integer >= 1")
+        with IK._x64(case):
+            pred = IK.predict(case, method="dynamic")
+            model = SC.build_model(case, contact=False)
+            rs = ramp_settings(model, **IK._ramp(case))
+            n_pred = int(pred.steps)
+            # the sub-steps the nominal design needs, with the margin (a static count)
+            cp, num = case["coupling"], case["numerics"]
+            rn, zn, _, _ = IK.fluid_nodes(case)
+            dtf = float(num["cfl"]) * float(np.min(np.diff(zn))) / float(case["water"]["C"])
+            dts = float(model.stable_dt(float(cp["shell_safety"])))
+            n_sub = int(cp["shell_substeps"])
+            if n_sub <= 0:
+                n_sub = max(1, math.ceil(substep_margin * dtf / dts))
+            case["coupling"]["shell_substeps"] = n_sub
+            if n_steps is None:
+                sp = pred.state_at_peak
+                cs, st, _ = IK.build_coupled(
+                    case, dtype, sp.x, sp.hist, float(pred.collapse_pressure_absolute)
+                )
+                dt0 = float(cs.time_step(st.fluid.U, st.R)[0])
+                n_steps = math.ceil(step_margin * t_end / dt0)
+        k = min(int(checkpoint_every), int(n_steps))
+        kp = min(int(checkpoint_every), n_pred)
+        self.case = case
+        self.dtype = dtype
+        self.t_end = t_end
+        self.n_blocks = math.ceil(int(n_steps) / k)
+        self.block_steps = k
+        self.n_steps = self.n_blocks * k
+        # whole checkpointed blocks: a rounded-up ramp only goes on past the load's peak,
+        # which the tracked peak state ignores
+        self.predictor_block_steps = kp
+        self.n_predictor_blocks = math.ceil(n_pred / kp)
+        self.n_predictor_steps = self.n_predictor_blocks * kp
+        self.ramp = rs
+        self.sensor_names = tuple(IK.sensor_table(case))
+        f = jnp.float64 if dtype == "float64" else jnp.float32
+        self.nominal = Design(
+            jnp.asarray(float(case["tube"]["thickness"]), f),
+            jnp.asarray(float(SC.resolved_material(case)["E"]), f),
+            jnp.asarray(float(case["imperfections"]["ovality"]), f),
+        )
+
+    # -- traced ---------------------------------------------------------------------------
+    def predictor(self, design: Design):
+        """The shell alone on its volume-controlled ramp: ``(model, state)``, the state
+        holding the peak-load equilibrium (``x_peak``, ``hist_peak``, ``p_peak``)."""
+        from .cases import shell_cases as SC
+        from .shell.collapse import _load
+        from .shell.dynamics import init_state, simulate
+
+        model = SC.build_model(
+            self.case, contact=False, thickness=design.thickness, E=design.E,
+            ovality=design.ovality,
+        )  # fmt: skip
+        load = _load(model, self.ramp)
+        dt, damp = (jnp.asarray(v, model.X.dtype) for v in (self.ramp.dt, self.ramp.damping))
+        s0 = init_state(model, load, dt=self.ramp.dt)
+        s, _ = simulate(
+            model,
+            s0,
+            load,
+            dt=dt,
+            n_save=self.n_predictor_blocks,
+            save_every=self.predictor_block_steps,
+            damping=damp,
+            checkpoint=True,
+        )
+        return model, s
+
+    def collapse_pressure(self, design: Design) -> jax.Array:
+        """The predictor's collapse pressure (Pa, overpressure over the air inside): the
+        peak external pressure of the ramp."""
+        model, s = self.predictor(design)
+        return s.p_peak - model.gas_pressure
+
+    def trace(self, design: Design) -> dict:
+        """The coupled run's per-step reductions (the ``CoupledSolver.reductions`` of
+        ``results.h5``'s histories, each with a leading axis of ``n_steps``): ``t`` (s),
+        ``sensors`` ``(n_steps, n_sensors)`` (Pa, absolute, in ``sensor_names`` order),
+        the energies (J), ``r_min`` (m) and ``valid`` (False for the steps after
+        ``t_end``); plus ``collapse_pressure`` (Pa, overpressure) and ``result`` (the fluid
+        state's final result code: 0 when the run stayed physical)."""
+        from .cases import implosion_kind as IK
+        from .coupling.coupled import block
+
+        model, s = self.predictor(design)
+        cs, st, sensors = IK.build_coupled(
+            self.case, self.dtype, s.x_peak, s.hist_peak, s.p_peak,
+            thickness=design.thickness, E=design.E, ovality=design.ovality,
+        )  # fmt: skip
+        t1 = jnp.asarray(self.t_end, cs.fluid.grid.nodes[0].dtype)
+        inner = jax.checkpoint(block(cs, sensors, t1, self.block_steps))
+        st, h = jax.lax.scan(lambda c, _: inner(c), st, None, length=self.n_blocks)
+        h = jax.tree.map(lambda a: a.reshape((self.n_steps,) + a.shape[2:]), h)
+        h["collapse_pressure"] = s.p_peak - model.gas_pressure
+        h["result"] = st.fluid.result
+        return h
+
+    def peak_pressure(self, design: Design, sensor: str | None = None) -> jax.Array:
+        """The largest pressure (Pa, absolute) at `sensor` (a name of ``sensor_names``;
+        default the first) over the run; NaN if the run went unphysical (nonzero result
+        code), so that an optimiser cannot take it for a value."""
+        names = self.sensor_names
+        if sensor is None:
+            sensor = names[0]
+        if sensor not in names:
+            raise InputError("sensor", sensor, ", ".join(names))
+        h = self.trace(design)
+        p = jnp.max(h["sensors"][:, names.index(sensor)])
+        return jnp.where(h["result"] == 0, p, jnp.nan)
