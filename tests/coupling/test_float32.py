@@ -158,6 +158,7 @@ def test_wall_velocity_area_change_is_exact_in_float32():
     assert err_naive > 10 * err_ours  # the case the expansion exists for
 
 
+@pytest.mark.slow  # 26 s; slow since session 14, to keep CI in time
 def test_float32_coupled_start_has_the_float64_strains():
     """The float32 coupled run starts from the float64 predictor's equilibrium with the
     same strains: the reference metrics are the float64 ones and the start keeps its
