@@ -12,12 +12,14 @@ a sweep.
 What is held fixed at the nominal design (host-side numbers, chosen once in the
 constructor, so that shapes and step counts are static):
 
-- the predictor ramp's settings and its number of steps (the step at which the nominal
-  design's load peaked, plus the same ramp's peak tracking: the pre-collapse state of a
-  perturbed design is the peak of its own load history over those steps);
-- the number of shell sub-steps per fluid step (the nominal requirement times
-  ``substep_margin``: a sweep far thicker or stiffer than the nominal design needs more;
-  the run then stops with a nonzero result code, it is not silently wrong);
+- the predictor ramp's settings and its number of steps (the nominal dynamic predictor's;
+  the pre-collapse state of a perturbed design is the peak of its own load history over
+  those steps, which the ramp tracks);
+- the number of shell sub-steps per fluid step (the nominal build's count times
+  ``substep_margin``, unless ``coupling.shell_substeps`` is set). The coupled step is
+  ``min(fluid CFL step, n_sub x the shell's stable step)``, the latter traced, so a design
+  far thicker or stiffer than nominal stays stable but takes smaller steps and may not
+  reach `t_end` within ``n_steps``: check ``trace(d)["t"][-1]``;
 - the number of coupled steps, ``n_steps`` (by default the time ``t_end`` over the nominal
   start's time step, times ``step_margin``: the time step shrinks as the flow speeds up).
 
@@ -45,7 +47,6 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from .errors import InputError
 
@@ -131,22 +132,19 @@ class ImplosionDesign:
             model = SC.build_model(case, contact=False)
             rs = ramp_settings(model, **IK._ramp(case))
             n_pred = int(pred.steps)
-            # the sub-steps the nominal design needs, with the margin (a static count)
-            cp, num = case["coupling"], case["numerics"]
-            rn, zn, _, _ = IK.fluid_nodes(case)
-            dtf = float(num["cfl"]) * float(np.min(np.diff(zn))) / float(case["water"]["C"])
-            dts = float(model.stable_dt(float(cp["shell_safety"])))
-            n_sub = int(cp["shell_substeps"])
-            if n_sub <= 0:
-                n_sub = max(1, math.ceil(substep_margin * dtf / dts))
-            case["coupling"]["shell_substeps"] = n_sub
+            # the nominal build's own sub-step count (implosion_kind.build_coupled, with the
+            # case's contact), times the margin unless the case sets it: a static count
+            sp = pred.state_at_peak
+            p_hold = float(pred.collapse_pressure_absolute)
+            cs, st, _ = IK.build_coupled(case, dtype, sp.x, sp.hist, p_hold)
+            if int(case["coupling"]["shell_substeps"]) <= 0:
+                case["coupling"]["shell_substeps"] = max(1, math.ceil(substep_margin * cs.n_sub))
+            n_sub = int(case["coupling"]["shell_substeps"])
             if n_steps is None:
-                sp = pred.state_at_peak
-                cs, st, _ = IK.build_coupled(
-                    case, dtype, sp.x, sp.hist, float(pred.collapse_pressure_absolute)
-                )
-                dt0 = float(cs.time_step(st.fluid.U, st.R)[0])
-                n_steps = math.ceil(step_margin * t_end / dt0)
+                # the coupled step is min(fluid CFL step, n_sub x the shell's stable step)
+                dt_f = float(cs.time_step(st.fluid.U, st.R)[1])
+                dt_s = float(cs.shell.stable_dt(cs.shell_safety))
+                n_steps = math.ceil(step_margin * t_end / min(dt_f, n_sub * dt_s))
         k = min(int(checkpoint_every), int(n_steps))
         kp = min(int(checkpoint_every), n_pred)
         self.case = case
