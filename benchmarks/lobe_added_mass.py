@@ -148,7 +148,7 @@ def main():
         "dt_s": dt,
         "wall_s": wall,
         "m_exact_kg_m2": m_exact,
-        "m_potential_flow_kg_m2": RHO * R0 / a.n,
+        "m_potential_flow_kg_m2": RHO * R0 / a.n if a.n > 0 else None,  # 2D breathing: none
         "added_mass_wall_riemann_ratio": c_star[0] / m_exact,
         "added_mass_cut_cell_pressure_ratio": c_c[0] / m_exact,
         "u_cut_over_w_in_phase": u_fit[0],

@@ -759,8 +759,8 @@ def run(case, *, dtype="float32", progress=False, log=None) -> RunOutput:
         )
         if log:
             log(
-                "coupling.fluid = 3d (mode (a)) is experimental: its lobe added mass is "
-                "measured too large at CPU resolutions (README, section Mode (a))"
+                "coupling.fluid = 3d (mode (a)) is experimental: its collapse has not been "
+                "validated against mode (b) or the experiment (README, section Mode (a))"
             )
     info["fluid_mode"] = case["coupling"]["fluid"]
     r = case["run"]

@@ -258,9 +258,9 @@ class StationLoad(eqx.Module):
     With `caps` (:class:`~jaximplode.coupling.caps.CapColumns`) the shell's axial stretch
     is part of the columns' areas, so the work ``-sum_j dz_j J_j dA_j`` also holds the axial
     motion and puts on each cap the full load of its end segment's columns; `p_cap` is then
-    not used. Without (mode (a)'s path and the old one), the caps take `p_cap` on their fan
-    volumes with the frame's origin as apex, ``p A / 3`` per unit of axial motion, and the
-    fluid does not see that motion."""
+    not used. Without (``coupling.cap_load = "fan"``, the old path), the caps take `p_cap`
+    on their fan volumes with the frame's origin as apex, ``p A / 3`` per unit of axial
+    motion, and the fluid does not see that motion."""
 
     P: jax.Array
     p_cap: jax.Array
@@ -373,7 +373,7 @@ class CoupledSolver(eqx.Module):
     `caps` a :class:`~jaximplode.coupling.caps.CapColumns`, by which the shell's axial
     stretch (its caps' motion included) is part of the columns' areas and the caps take the
     full end load (None: the caps' fan-volume load, ``p A / 3``, unseen by the fluid; mode
-    (a) still has only that).
+    (a) takes the same choice, :mod:`~jaximplode.coupling.coupled_polar`).
     """
 
     fluid: FluidSolver

@@ -9,6 +9,16 @@ The shell is loaded work-conjugately: ``-sum_kj p_kj dV_kj`` with ``V_kj = A_kj 
 fluid and the shell exchange the same work, and the lobes' added inertia comes from the
 fluid itself (the potential-flow added mass of mode (b) is switched off).
 
+The end caps as in mode (b) (:mod:`~jaximplode.coupling.caps`, ``coupling.cap_load =
+"columns"``, the default): each sector column's area is its share of the rows' sector areas
+times the shell's axial stretch there (the rows' mean axial positions, one factor for all
+sectors), so the water sees the caps' and the segments' axial motion and the caps take the
+full end load ``p A`` of their end columns, work-conjugate. Without it (``"fan"``, and mode
+(a) before 2026-12-14) the caps took ``p A / 3`` on their fan volumes, unseen by the water:
+in the breathing tube of ``tests/coupling/test_breathing.py`` that fed a growing axial
+mode which biased the measured frequency (1.056 of the analytical value against 1.010 with
+the caps; README, section "Mode (a)").
+
 The fluid's scheme (set by :func:`to_polar`): :class:`~jaximplode.fluid.riemann.JumpScaledHLLC`
 and the ``"flux"`` wall model of :func:`~jaximplode.coupling.embedded.embedded_rhs`, without
 which the water's lobe added mass came out 12-42 % high (HLLC's ``rho c du/2`` dissipation
@@ -44,6 +54,7 @@ from ..fluid.solver import FluidSolver
 from ..grid import Grid
 from ..shell.dynamics import ShellState, _forces
 from ..shell.model import ShellModel
+from .caps import CapColumns
 from .coupled import CoupledSolver, CoupledState, area_load_force
 from .embedded import cut_state, wall_pressure
 from .sectors import equivalent_radii, sector_areas
@@ -55,19 +66,43 @@ class SectorLoad(eqx.Module):
     """The fluid's load on the shell in mode (a): generalized pressures `P` ``(nθ, n_z)``
     (Pa m) conjugate to the rows' sector areas, ``P_kr = sum_j W_col[j, r] dz_j p_kj``, and
     the cap pressures `p_cap` (Pa, the sector mean of the caps' columns); `p_mean` (Pa) the
-    mean wall pressure (the shell's reported pressure)."""
+    mean wall pressure (the shell's reported pressure).
+
+    With `caps` (:class:`~jaximplode.coupling.caps.CapColumns`, as in mode (b)) the columns'
+    sector areas carry the shell's axial stretch, ``A_kj = (W a_k)_j (S s)_j`` (`W` the
+    column map, `s` the segments' stretch from the rows' mean axial positions, the same
+    factor in every sector), and the load is ``-d/dx sum_kj dz_j p_kj A_kj(x)`` with the
+    column pressures `p_col` ``(nθ, nz_f)`` (Pa) and widths `dz` (m): the caps then take
+    their end segments' full load, seen by the water, and `p_cap` is not used."""
 
     P: jax.Array
     p_cap: jax.Array
     p_mean: jax.Array
     theta_nodes: jax.Array
+    W: jax.Array | None = None
+    dz: jax.Array | None = None
+    p_col: jax.Array | None = None
+    caps: CapColumns | None = None
 
     def pressure(self, t, V, x):
         return self.p_mean
 
     def force(self, model, x):
+        if self.caps is not None:
+            work = lambda y: jnp.sum(self.dz[None, :] * self.p_col * column_sector_areas(self, y))
+            return -jax.grad(work)(x)
         work = lambda y: jnp.sum(self.P * sector_areas(y[..., :2], self.theta_nodes))
         return area_load_force(model, x, work, self.p_cap)
+
+
+def column_sector_areas(m, x):
+    """``(nθ, nz_f)``: the area (m^2) of each sector column's part of the body with the
+    shell at `x` (m), for `m` a :class:`PolarCoupledSolver`-like holder of the column map
+    `W` ``(nz_f, n_z)``, the sector edges `theta_nodes` and optional `caps`."""
+    A = sector_areas(x[..., :2], m.theta_nodes) @ m.W.T
+    if m.caps is None:
+        return A
+    return A * (m.caps.S @ m.caps.stretch(x))[None, :]
 
 
 def sector_substep(model: ShellModel, s: ShellState, load, h, am, x_lo):
@@ -100,10 +135,18 @@ class PolarCoupledSolver(CoupledSolver):
     column quantities are ``(nθ, nz)``; see the module docstring. Build it with
     :func:`to_polar`."""
 
+    @property
+    def W(self):
+        return self.W_col
+
+    @property
+    def theta_nodes(self):
+        return self.fluid.grid.nodes[1]
+
     def _sector_areas(self, x):
-        """``(nθ, nz)``: the area (m^2) of each column's sector of the section."""
-        rows = sector_areas(x[..., :2], self.fluid.grid.nodes[1])
-        return rows @ self.W_col.T
+        """``(nθ, nz)``: the area (m^2) of each column's sector of the section (times the
+        shell's axial stretch there, with `caps`)."""
+        return column_sector_areas(self, x)
 
     def radii(self, x):
         return equivalent_radii(self._sector_areas(x), self.fluid.grid.widths(1))
@@ -139,7 +182,10 @@ class PolarCoupledSolver(CoupledSolver):
         last = rows.shape[0] - 1 - jnp.argmax(rows[::-1])
         p_cap = jnp.stack([jnp.mean(p_col[:, first]), jnp.mean(p_col[:, last])])
         p_mean = jnp.sum(jnp.where(rows[None], p_col, 0.0)) / (jnp.sum(rows) * p_col.shape[0])
-        return SectorLoad(P, p_cap, p_mean, self.fluid.grid.nodes[1])
+        if self.caps is None:
+            return SectorLoad(P, p_cap, p_mean, self.theta_nodes)
+        z = jnp.zeros_like(p_cap)
+        return SectorLoad(P, z, p_mean, self.theta_nodes, self.W_col, dz, p_col, self.caps)
 
     def _advance_shell(self, shell_state, J_col, Z_col, dt, x_lo):
         load = self.station_load(J_col)
@@ -173,6 +219,7 @@ def to_polar(
     ``"flux"`` `wall_model`, which the lobes' added mass needs
     (``tests/coupling/test_embedded_polar.py``; pass ``F.riemann`` and ``"riemann"`` for
     mode (b)'s scheme).
+    The caps' treatment is the mode-(b) set-up's (its ``caps``, from ``coupling.cap_load``).
     Returns ``(PolarCoupledSolver, CoupledState[, Sensors])``; sensors ``(r, z)`` go to the
     first sector's mid-plane angle."""
     if cs.confinement is not None:
@@ -210,6 +257,7 @@ def to_polar(
         phi_mix=cs.phi_mix,
         confinement=None,
         wall_model=wall_model,
+        caps=cs.caps,
     )
     U2 = state.fluid.U
     U3 = jnp.stack([U2[0], U2[1], jnp.zeros_like(U2[1]), U2[2], U2[3]])

@@ -148,10 +148,11 @@ def breathing():
     return case, cs, st, sens, model, s0, load, dt_s
 
 
-def breathing_frequencies(breathing, cs=None, st=None, sens=None):
+def breathing_frequencies(breathing, cs=None, st=None, sens=None, coupled=True):
     """``(w0, w_an, w, n)``: the in-vacuo, analytical fluid-loaded and coupled breathing
     frequencies (rad/s) and the coupled run's number of zero crossings, for the fixture's
-    coupled set-up or another one (`cs`, `st`, `sens`, e.g. mode (a)'s)."""
+    coupled set-up or another one (`cs`, `st`, `sens`, e.g. mode (a)'s); without
+    `coupled`, only ``(w0, w_an)``."""
     from jaximplode.shell.dynamics import step as shell_step
 
     case, cs0, st0, sens0, model, s0, load, dt_s = breathing
@@ -170,6 +171,8 @@ def breathing_frequencies(breathing, cs=None, st=None, sens=None):
     R, t, L, Ro = IK._shell_geometry(case)
     m_s = float(model.material.rho) * t
     w_an = _analytical(w0, m_s, R, None, L)
+    if not coupled:
+        return w0, w_an
     dt = float(cs.time_step(st.fluid.U, st.R)[0])
     n_steps = int(2.2 * 2 * np.pi / w_an / dt / 200 + 1) * 200
     hs = []

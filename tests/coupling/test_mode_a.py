@@ -102,17 +102,12 @@ def test_lobed_tube_in_a_closed_box_conserves_energy_and_moves_the_water_around(
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="target missed since a3ed373: 1.0562 of the analytical frequency (10133 against "
-    "9593 rad/s, 598 s*). It was 1.0129 when some of the ghost cells next to the wall were "
-    "skipped by the geometry's rounding; with deterministic zero-gradient ghosts mode (a) "
-    "meets rho c w (1.0008) and the lobe added mass (1.019, 1.022) but not this; not found",
-)
 def test_breathing_frequency_in_mode_a():
-    """``test_breathing.py``'s set-up on 8 sectors (measured 1.0097 of the analytical
-    value before the ghost fix of a3ed373, 1.0562 after; mode (b) 0.992); about 10
-    minutes."""
+    """``test_breathing.py``'s set-up on 8 sectors, about 10 minutes. Measured 1.0104 of
+    the analytical value (session 15, with the caps' axial stretch in the sector columns;
+    mode (b) 0.992). With the old fan cap load (mode (a) before session 15) 1.0562, a
+    strict xfail: the trace carried a second, growing oscillation near the tube's second
+    longitudinal mode, which biased the zero crossings (README, section Mode (a))."""
     from .test_breathing import breathing, breathing_frequencies
 
     setup = breathing.__wrapped__()
@@ -215,3 +210,51 @@ def test_lobe_frequency_in_mode_a():
         f"({w_b / w_an:.4f}), mode (a) {w_a:.0f} ({w_a / w_an:.4f})"
     )
     assert abs(w_a / w_an - 1.0) < 0.05
+
+
+def test_mode_a_caps_take_the_full_end_load_and_the_water_sees_their_motion():
+    """Mode (a) with ``coupling.cap_load = "columns"`` (the default, as mode (b)): the
+    sector columns' areas carry the shell's axial stretch, so a uniform pressure p presses
+    each cap with p A (the exact ``-p dV/dx``), an axial move of the caps or of the whole
+    tube changes the volume the water sees as it changes the shell's enclosed volume, and
+    the load is work-conjugate to it. With ``"fan"`` (``caps`` None) the caps take a third
+    of p A: the defect that fed mode (a)'s breathing tube energy through its axial motion
+    (README, section Mode (a))."""
+    import dataclasses
+
+    from .test_collapse_coupled import _al_150_2_coupled
+
+    cs, st, _ = _al_150_2_coupled()
+    pcs, pst = to_polar(cs, st, 8)
+    assert pcs.caps is not None
+    x0 = pst.shell.x
+    dz = pcs.fluid.grid.widths(2)
+    p = 1.0e6
+    V = lambda x: float(jnp.sum(dz[None, :] * pcs._sector_areas(x)))
+    fe = -p * jax.grad(pcs.shell.volume)(x0)
+    for name, solver in (("columns", pcs), ("fan", dataclasses.replace(pcs, caps=None))):
+        f = solver.station_load(jnp.full(pst.R.shape, p)).force(solver.shell, x0)
+        for k in (0, -1):
+            r = float(jnp.sum(f[:, k, 2])) / float(jnp.sum(fe[:, k, 2]))
+            print(f"\nmode (a), cap load {name}: cap {k} takes {r:.9f} of p A")
+            if name == "columns":
+                assert abs(r - 1.0) < 1e-6
+            else:
+                assert abs(r - 1.0 / 3.0) < 0.01
+    f = pcs.station_load(jnp.full(pst.R.shape, p)).force(pcs.shell, x0)
+    z = x0[..., 2]
+    zm = 0.5 * (float(jnp.min(z)) + float(jnp.max(z)))
+    moves = [
+        jnp.zeros_like(x0).at[:, 0, 2].set(7.3e-3).at[:, -1, 2].set(-4.1e-3),
+        jnp.zeros_like(x0).at[..., 2].set(-0.1 * (z - zm)),
+    ]
+    for d in moves:
+        dV, want = V(x0 + d) - V(x0), float(pcs.shell.volume(x0 + d) - pcs.shell.volume(x0))
+        print(f"axial move: water's volume change {dV:.6e} m^3, shell's {want:.6e}")
+        assert abs(dV / want - 1.0) < 1e-6
+    # work-conjugate on a random small displacement, radial and axial (central difference)
+    d = 1e-7 * jax.random.normal(jax.random.PRNGKey(3), x0.shape, x0.dtype) * pcs.shell.free
+    dW = float(jnp.sum(f * d))
+    dV = 0.5 * (V(x0 + d) - V(x0 - d))
+    print(f"work {dW:.6e} J against -p dV {-p * dV:.6e} J")
+    assert abs(dW + p * dV) < 1e-6 * abs(dW)
