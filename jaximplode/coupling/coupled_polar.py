@@ -14,10 +14,11 @@ The end caps as in mode (b) (:mod:`~jaximplode.coupling.caps`, ``coupling.cap_lo
 times the shell's axial stretch there (the rows' mean axial positions, one factor for all
 sectors), so the water sees the caps' and the segments' axial motion and the caps take the
 full end load ``p A`` of their end columns, work-conjugate. Without it (``"fan"``, and mode
-(a) before 2026-12-14) the caps took ``p A / 3`` on their fan volumes, unseen by the water:
-in the breathing tube of ``tests/coupling/test_breathing.py`` that fed a growing axial
-mode which biased the measured frequency (1.056 of the analytical value against 1.010 with
-the caps; README, section "Mode (a)").
+(a) before 2026-12-14, session 15) the caps took ``p A / 3`` on their fan volumes and the
+water did not see the shell's axial motion: the breathing tube of
+``tests/coupling/test_breathing.py`` then rang with a second oscillation that did not decay,
+and its zero-crossing frequency read 1.056 of the analytical value (1.010 with the caps;
+README, section "Mode (a)").
 
 The fluid's scheme (set by :func:`to_polar`): :class:`~jaximplode.fluid.riemann.JumpScaledHLLC`
 and the ``"flux"`` wall model of :func:`~jaximplode.coupling.embedded.embedded_rhs`, without

@@ -106,8 +106,9 @@ def test_breathing_frequency_in_mode_a():
     """``test_breathing.py``'s set-up on 8 sectors, about 10 minutes. Measured 1.0104 of
     the analytical value (session 15, with the caps' axial stretch in the sector columns;
     mode (b) 0.992). With the old fan cap load (mode (a) before session 15) 1.0562, a
-    strict xfail: the trace carried a second, growing oscillation near the tube's second
-    longitudinal mode, which biased the zero crossings (README, section Mode (a))."""
+    strict xfail: the trace carried a second oscillation that did not decay, which biased
+    the zero crossings over 2.2 periods (a damped-sine fit gave 0.998;
+    ``benchmarks/breathing_trace.py``, README section Mode (a))."""
     from .test_breathing import breathing, breathing_frequencies
 
     setup = breathing.__wrapped__()
@@ -195,8 +196,9 @@ def lobe_frequencies(n_sectors=16, E=7.0e10, n=2, periods=2.2, block=20):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="target missed: mode (a) gives 1.077 of the analytical lobe frequency (8977 "
-    "against 8337 rad/s, 16 sectors, 2.5 mm cells; mode (b) 0.984). It was 0.753 before "
+    reason="target missed: mode (a) gives 1.0655 of the analytical lobe frequency (8883 "
+    "against 8337 rad/s, 16 sectors, 2.5 mm cells; mode (b) 0.9835; session 15, with the "
+    "caps' stretch in the sector columns; 1.077 with the fan cap load). It was 0.753 before "
     "this session's fluid fix and 0.930 before the flux wall counted the mixing pool's "
     "outflow (the tube's cut cells are pooled, phi = 0.31); the fluid alone meets its "
     "added mass within 3 % in both cases, so the rest is in the coupling: not found",
@@ -218,8 +220,8 @@ def test_mode_a_caps_take_the_full_end_load_and_the_water_sees_their_motion():
     each cap with p A (the exact ``-p dV/dx``), an axial move of the caps or of the whole
     tube changes the volume the water sees as it changes the shell's enclosed volume, and
     the load is work-conjugate to it. With ``"fan"`` (``caps`` None) the caps take a third
-    of p A: the defect that fed mode (a)'s breathing tube energy through its axial motion
-    (README, section Mode (a))."""
+    of p A and the water does not see the axial motion (mode (a)'s only path before
+    session 15; README, section Mode (a))."""
     import dataclasses
 
     from .test_collapse_coupled import _al_150_2_coupled
