@@ -14,8 +14,9 @@ row in each half. All against the test's analytical fluid-loaded frequency.
 Mode (b)'s scheme is ``--mode b --wall riemann --riemann hllc``; mode (a)'s is ``--mode a
 --wall flux --riemann acoustic`` (``to_polar``'s defaults). ``--cap-load fan`` drops the
 caps' axial stretch from the columns (mode (a)'s only path before session 15). One JSON line
-goes to stdout and to ``benchmarks/results/breathing_trace_<settings>.json``. Float64; about
-2.5 min per run at 2 sectors on the 2-core CPU (mode (b) 1.3 min).
+goes to stdout and to ``benchmarks/results/breathing_trace_<settings>.json``. Float64;
+250-283 s per mode (a) run at 2 sectors and 114 s for mode (b) on the 2-core CPU, each with
+another job on the second core (session 15).
 """
 
 from __future__ import annotations
@@ -80,7 +81,7 @@ def main():
     if a.mode == "a":
         cs, st, sens = to_polar(cs, st, a.sectors, sens, riemann=riemann, wall_model=wall)
     elif rie != "hllc":
-        cs = eqx_replace_riemann(cs, riemann)
+        cs = _with_riemann(cs, riemann)
     X = np.asarray(st.shell.x)
     k = X.shape[1] // 4
     dt = float(cs.time_step(st.fluid.U, st.R)[0])
@@ -128,7 +129,7 @@ def main():
     (res_dir / f"breathing_trace_{tag}.json").write_text(line + "\n")
 
 
-def eqx_replace_riemann(cs, riemann):
+def _with_riemann(cs, riemann):
     fluid = dataclasses.replace(cs.fluid, riemann=riemann)
     return dataclasses.replace(cs, fluid=fluid)
 

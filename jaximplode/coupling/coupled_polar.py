@@ -76,8 +76,8 @@ class SectorLoad(eqx.Module):
     column pressures `p_col` ``(nθ, nz_f)`` (Pa) and widths `dz` (m): the caps then take
     their end segments' full load, seen by the water, and `p_cap` is not used."""
 
-    P: jax.Array
-    p_cap: jax.Array
+    P: jax.Array | None
+    p_cap: jax.Array | None
     p_mean: jax.Array
     theta_nodes: jax.Array
     W: jax.Array | None = None
@@ -90,20 +90,19 @@ class SectorLoad(eqx.Module):
 
     def force(self, model, x):
         if self.caps is not None:
-            work = lambda y: jnp.sum(self.dz[None, :] * self.p_col * column_sector_areas(self, y))
+            areas = lambda y: column_sector_areas(y, self.W, self.theta_nodes, self.caps)
+            work = lambda y: jnp.sum(self.dz[None, :] * self.p_col * areas(y))
             return -jax.grad(work)(x)
         work = lambda y: jnp.sum(self.P * sector_areas(y[..., :2], self.theta_nodes))
         return area_load_force(model, x, work, self.p_cap)
 
 
-def column_sector_areas(m, x):
+def column_sector_areas(x, W, theta_nodes, caps=None):
     """``(nθ, nz_f)``: the area (m^2) of each sector column's part of the body with the
-    shell at `x` (m), for `m` a :class:`PolarCoupledSolver`-like holder of the column map
-    `W` ``(nz_f, n_z)``, the sector edges `theta_nodes` and optional `caps`."""
-    A = sector_areas(x[..., :2], m.theta_nodes) @ m.W.T
-    if m.caps is None:
-        return A
-    return A * (m.caps.S @ m.caps.stretch(x))[None, :]
+    shell at `x` (m): the rows' sector areas (sector edges `theta_nodes`, rad) through the
+    column map `W` ``(nz_f, n_z)``, times the shell's axial stretch with `caps`."""
+    A = sector_areas(x[..., :2], theta_nodes) @ W.T
+    return A if caps is None else caps.areas(A, x)
 
 
 def sector_substep(model: ShellModel, s: ShellState, load, h, am, x_lo):
@@ -136,18 +135,10 @@ class PolarCoupledSolver(CoupledSolver):
     column quantities are ``(nθ, nz)``; see the module docstring. Build it with
     :func:`to_polar`."""
 
-    @property
-    def W(self):
-        return self.W_col
-
-    @property
-    def theta_nodes(self):
-        return self.fluid.grid.nodes[1]
-
     def _sector_areas(self, x):
         """``(nθ, nz)``: the area (m^2) of each column's sector of the section (times the
         shell's axial stretch there, with `caps`)."""
-        return column_sector_areas(self, x)
+        return column_sector_areas(x, self.W_col, self.fluid.grid.nodes[1], self.caps)
 
     def radii(self, x):
         return equivalent_radii(self._sector_areas(x), self.fluid.grid.widths(1))
@@ -177,16 +168,17 @@ class PolarCoupledSolver(CoupledSolver):
 
     def station_load(self, p_col, Z_col=None):
         dz = self.fluid.grid.widths(2)
-        P = (dz[None, :] * p_col) @ self.W_col
+        theta = self.fluid.grid.nodes[1]
         rows = jnp.sum(self.W_col, axis=1) > 0
+        p_mean = jnp.sum(jnp.where(rows[None], p_col, 0.0)) / (jnp.sum(rows) * p_col.shape[0])
+        if self.caps is not None:
+            # the columns' work carries the caps' load: no row pressures, no fan pressures
+            return SectorLoad(None, None, p_mean, theta, self.W_col, dz, p_col, self.caps)
+        P = (dz[None, :] * p_col) @ self.W_col
         first = jnp.argmax(rows)
         last = rows.shape[0] - 1 - jnp.argmax(rows[::-1])
         p_cap = jnp.stack([jnp.mean(p_col[:, first]), jnp.mean(p_col[:, last])])
-        p_mean = jnp.sum(jnp.where(rows[None], p_col, 0.0)) / (jnp.sum(rows) * p_col.shape[0])
-        if self.caps is None:
-            return SectorLoad(P, p_cap, p_mean, self.theta_nodes)
-        z = jnp.zeros_like(p_cap)
-        return SectorLoad(P, z, p_mean, self.theta_nodes, self.W_col, dz, p_col, self.caps)
+        return SectorLoad(P, p_cap, p_mean, theta)
 
     def _advance_shell(self, shell_state, J_col, Z_col, dt, x_lo):
         load = self.station_load(J_col)

@@ -234,16 +234,16 @@ def test_mode_a_caps_take_the_full_end_load_and_the_water_sees_their_motion():
     p = 1.0e6
     V = lambda x: float(jnp.sum(dz[None, :] * pcs._sector_areas(x)))
     fe = -p * jax.grad(pcs.shell.volume)(x0)
-    for name, solver in (("columns", pcs), ("fan", dataclasses.replace(pcs, caps=None))):
-        f = solver.station_load(jnp.full(pst.R.shape, p)).force(solver.shell, x0)
+    force = lambda solver: solver.station_load(jnp.full(pst.R.shape, p)).force(solver.shell, x0)
+    f = force(pcs)
+    for name, fk in (("columns", f), ("fan", force(dataclasses.replace(pcs, caps=None)))):
         for k in (0, -1):
-            r = float(jnp.sum(f[:, k, 2])) / float(jnp.sum(fe[:, k, 2]))
+            r = float(jnp.sum(fk[:, k, 2])) / float(jnp.sum(fe[:, k, 2]))
             print(f"\nmode (a), cap load {name}: cap {k} takes {r:.9f} of p A")
             if name == "columns":
                 assert abs(r - 1.0) < 1e-6
             else:
                 assert abs(r - 1.0 / 3.0) < 0.01
-    f = pcs.station_load(jnp.full(pst.R.shape, p)).force(pcs.shell, x0)
     z = x0[..., 2]
     zm = 0.5 * (float(jnp.min(z)) + float(jnp.max(z)))
     moves = [
