@@ -11,6 +11,13 @@ peak resident memory.
 
     python benchmarks/implosion.py [--case experiment] [--cells 0 0.002] [--full-cells 0]
                                    [--t-end S] [--dtype float32] [--out NAME.json]
+                                   [--parts-at S]
+
+``--parts-at 0.0025`` times the parts on the run's state 2.5 ms in (the experiment's
+collapse onset: the shell plastic, the Newton iterations of its return map active) instead
+of its initial, elastic state; ``--full-cells`` with no value skips the whole run::
+
+    python benchmarks/implosion.py --cells 0 --full-cells --parts-at 0.0025
 
 The convergence study's finest resolution (16 cells across the specimen's 38.1 mm), alone in
 its own process so that its peak memory is its own::
@@ -50,15 +57,27 @@ def _time(fn, *args, repeats=5):
     return med, first - med
 
 
-def parts(case, dtype, n=20):
-    """Median seconds per step of the fluid, shell and coupled steps (and compile times)."""
+def parts(case, dtype, n=20, t_at=0.0):
+    """Median seconds per step of the fluid, shell and coupled steps (and compile times), on
+    the coupled run's initial state, or with `t_at` > 0 (s) on its state at that time (the
+    run advanced there first: on the initial state the shell is still elastic and its
+    return map skips the Newton iterations a collapsing shell needs)."""
     import equinox as eqx
 
+    from jaximplode import results as RC
     from jaximplode.cases import implosion_kind as IK
+    from jaximplode.coupling.coupled import advance
 
     pred = IK.predict(case)
     sp = pred.state_at_peak
     cs, st, sens = IK.build_coupled(case, dtype, sp.x, sp.hist, pred.collapse_pressure_absolute)
+    advance_s = 0.0
+    if t_at > 0:
+        t0 = time.perf_counter()
+        t_stop = jnp.asarray(t_at, st.fluid.t.dtype)
+        while float(st.fluid.t) < float(t_stop) and int(st.fluid.result) == RC.OK:
+            st, _ = advance(cs, st, t_stop, sens, 200)
+        advance_s = time.perf_counter() - t0
     U, R = st.fluid.U, st.R
     dt = cs.time_step(U, R)[0]
     J, Z = cs.shell_load(U, R, st.w)
@@ -113,6 +132,12 @@ def parts(case, dtype, n=20):
         "compile_s": {"fluid": cf, "shell": cs_, "coupled": cc, "plain_fluid_no_body": cp},
         "ratio_coupled_to_plain_fluid": tc / tp,
         "predictor_wall_s": pred.wall_time,
+        "parts_at": {
+            "t_s": float(st.fluid.t),
+            "steps": int(st.fluid.step),
+            "advance_wall_s": advance_s,
+            "shell_plastic_work_J": float(st.shell.Wp),
+        },
     }
 
 
@@ -122,6 +147,12 @@ def main():
     ap.add_argument("--cells", type=float, nargs="*", default=[0.0, 0.002])
     ap.add_argument("--full-cells", type=float, nargs="*", default=[0.0])
     ap.add_argument("--t-end", type=float, default=0.0)
+    ap.add_argument(
+        "--parts-at",
+        type=float,
+        default=0.0,
+        help="time (s) of the coupled run at which to time the per-step parts (0: its start)",
+    )
     ap.add_argument("--dtype", default="float32")
     ap.add_argument("--out", default="", help="JSON file name under benchmarks/results/")
     args = ap.parse_args()
@@ -143,7 +174,7 @@ def main():
         c = copy.deepcopy(base)
         c["grid"]["cell_size"] = h
         r = {"cell_size_m": IK.cell_size(c)}
-        r.update(parts(c, args.dtype))
+        r.update(parts(c, args.dtype, t_at=args.parts_at))
         steps_est = float(c["run"]["t_end"]) / r["dt_s"]
         r["estimated_coupled_run_s"] = steps_est * r["s_per_step"]["coupled"]
         if h in args.full_cells:

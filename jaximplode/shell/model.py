@@ -124,13 +124,6 @@ def _section_normal(x, xp, xm, tz, wind=None):
     return m * jnp.cos(0.5 * phi)[..., None] + _cross(a, m) * jnp.sin(0.5 * phi)[..., None]
 
 
-def _point_segment(q, a, b):
-    """Distance (m) from points `q` to the segments ``[a, b]`` (broadcast, last axis xyz)."""
-    e = b - a
-    u = jnp.clip(_dot(q - a, e) / jnp.maximum(_dot(e, e), jnp.finfo(e.dtype).tiny), 0.0, 1.0)
-    return _safe_norm(q - a - u[..., None] * e)
-
-
 def _triple(p, q, r):
     return _dot(p, _cross(q, r))
 
@@ -423,52 +416,58 @@ class ShellModel(eqx.Module):
             return jnp.zeros((), x.dtype)
         P = jnp.moveaxis(x, 1, 0)  # (nz, nt, 3)
         t = jnp.moveaxis(self.thickness, 1, 0)
-        Q0, Q1 = P, jnp.roll(P, -1, 1)
         tseg = 0.5 * (t + jnp.roll(t, -1, 1))
-        a = P[:, :, None, :]
-        s0, s1 = Q0[:, None, :, :], Q1[:, None, :, :]
-        e = s1 - s0
         tiny = jnp.finfo(x.dtype).tiny
-        u = jnp.clip(_dot(a - s0, e) / jnp.maximum(_dot(e, e), tiny), 0.0, 1.0)
         nt = self.n_theta
         ia = np.arange(nt)[:, None]
         ib = np.arange(nt)[None, :]
         sep = np.minimum(np.abs(ia - ib) % nt, nt - np.abs(ia - ib) % nt)
         sep = np.minimum(sep, np.minimum(np.abs(ia - ib - 1) % nt, nt - np.abs(ia - ib - 1) % nt))
         keep = jnp.asarray(sep > self.contact_exclude)
+        # node a against segment [b, b+1] of its own section, (nz, nt_a, nt_b), on separate
+        # x, y, z components: the (nz, nt, nt, 3) form with a trailing axis of 3 vectorises
+        # poorly on the CPU (the shell's sub-step spent a third of its time here)
+        pc = tuple(P[..., c] for c in range(3))
+        e = tuple((jnp.roll(v, -1, 1) - v)[:, None, :] for v in pc)
+        w = tuple(v[:, :, None] - v[:, None, :] for v in pc)
+        u = jnp.clip(_dot3(w, e) / jnp.maximum(_dot3(e, e), tiny), 0.0, 1.0)
         # excluded pairs (a node and its own segments) get a dummy distance: no 0/0 in grads
-        diff = jnp.where(keep[None, :, :, None], a - s0 - u[..., None] * e, 1.0)
-        d = _safe_norm(diff)
+        r = tuple(jnp.where(keep[None], wi - u * ei, 1.0) for wi, ei in zip(w, e, strict=True))
+        d = jnp.sqrt(jnp.maximum(_dot3(r, r), tiny))
         gap0 = 0.5 * (t[:, :, None] + tseg[:, None, :])
         pen = jnp.where(keep[None], jnp.maximum(gap0 - d, 0.0), 0.0)
         h = self.radius * self.dtheta
         area = jnp.moveaxis(jnp.sum(self.w_corner, axis=-1), 1, 0)
         k = self.contact_stiffness * self.material.E * t * area / h**2  # (nz, nt) N/m
+
         # the two walls of a fold: a node's neighbours are excluded from the pairs above,
         # yet neither may come closer than a wall thickness to the node's other segment
         # (without this a hinge of one node closes through itself: its turning angle passes
         # pi, where the section normal, and with it the curvature, flips; measured in a
         # three-lobe collapse, where each flip return-mapped ~1 J of spurious plastic work)
-        Pp, Pm = jnp.roll(P, -1, 1), jnp.roll(P, 1, 1)
-        d_fold = jnp.minimum(_point_segment(Pp, P, Pm), _point_segment(Pm, P, Pp))
-        X = jnp.moveaxis(self.X, 1, 0)
-        Xp, Xm = jnp.roll(X, -1, 1), jnp.roll(X, 1, 1)
-        d_ref = jnp.minimum(_point_segment(Xp, X, Xm), _point_segment(Xm, X, Xp))
+        def fold_distance(c):
+            cp, cm = tuple(jnp.roll(v, -1, 1) for v in c), tuple(jnp.roll(v, 1, 1) for v in c)
+            return jnp.minimum(_pseg3(cp, c, cm), _pseg3(cm, c, cp))
+
+        xc = tuple(jnp.moveaxis(self.X[..., i], 1, 0) for i in range(3))
+        d_fold, d_ref = fold_distance(pc), fold_distance(xc)
         gap_fold = jnp.minimum(0.5 * (jnp.roll(t, -1, 1) + jnp.roll(t, 1, 1)), 0.5 * d_ref)
         pen_fold = jnp.maximum(gap_fold - d_fold, 0.0)
         E = 0.5 * jnp.sum(k[:, :, None] * pen**2) + 0.5 * jnp.sum(k * pen_fold**2)
         if self.ring or self.n_z < 3:
             return E
+
         # the same guard along the generator: an axial hinge (rows j-1, j, j+1 of one
         # column) may not close through itself either. There the central axial tangent
         # (x_{j+1} - x_{j-1}) / 2 dz, and with it the section normal of the bending strains,
         # vanishes and reverses; measured on the `Al_150_2` shell crushed alone with rigid
         # caps (the tube folds axially), the fold passed 170 degrees and 1.7 kJ of spurious
         # plastic work appeared within 15 us (`tests/shell/test_collapse.py`)
-        up, mid, dn = P[2:], P[1:-1], P[:-2]
-        d_ax = jnp.minimum(_point_segment(up, mid, dn), _point_segment(dn, mid, up))
-        Xu, Xc, Xd = X[2:], X[1:-1], X[:-2]
-        d_ax_ref = jnp.minimum(_point_segment(Xu, Xc, Xd), _point_segment(Xd, Xc, Xu))
+        def axial_fold_distance(c):
+            up, mid, dn = (tuple(v[sl] for v in c) for sl in (np.s_[2:], np.s_[1:-1], np.s_[:-2]))
+            return jnp.minimum(_pseg3(up, mid, dn), _pseg3(dn, mid, up))
+
+        d_ax, d_ax_ref = axial_fold_distance(pc), axial_fold_distance(xc)
         gap_ax = jnp.minimum(0.5 * (t[2:] + t[:-2]), 0.5 * d_ax_ref)
         pen_ax = jnp.maximum(gap_ax - d_ax, 0.0)
         E = E + 0.5 * jnp.sum(k[1:-1] * pen_ax**2)
@@ -657,7 +656,8 @@ def _cross3(a, b):
 
 
 def _pseg3(q, a, b):
-    """:func:`_point_segment` on component tuples ``(x, y, z)``."""
+    """Distance (m) from points `q` to the segments ``[a, b]``, all component tuples
+    ``(x, y, z)`` (broadcast)."""
     e, w = _sub3(b, a), _sub3(q, a)
     tiny = jnp.finfo(e[0].dtype).tiny
     u = jnp.clip(_dot3(w, e) / jnp.maximum(_dot3(e, e), tiny), 0.0, 1.0)

@@ -69,3 +69,23 @@ def test_cowper_symonds_raises_flow_stress():
     s1, _ = slow.update(e, st, None)
     s2, _ = fast.update(e, st, jnp.asarray(1000.0))
     np.testing.assert_allclose(_vm(np.asarray(s2)) / _vm(np.asarray(s1)), 2.0, rtol=0.05)
+
+
+def test_update_is_pointwise_for_any_batch_shape():
+    """The return map flattens its points to one axis (for the CPU's vectorisation); each
+    point of an ``(nt, nz, 4, n_zeta)``-like batch, with its own history and strain rate,
+    must come back in its place with the stress and history of its own update."""
+    mat = aluminium_6061_t6(rate_dependent=True, cs_C=1000.0, cs_P=4.0)
+    shape = (3, 4, 2, 5)
+    rng = np.random.default_rng(0)
+    eps = jnp.asarray(rng.normal(0.0, 0.01, shape + (3,)))
+    rate = jnp.asarray(rng.uniform(0.0, 2000.0, shape))
+    # a history with some plastic strain already, different at every point
+    _, st = mat.update(0.5 * jnp.roll(eps, 1, axis=0), PlasticState.zeros(shape, eps.dtype), rate)
+    sig, new = eqx.filter_jit(lambda m, *a: m.update(*a))(mat, eps, st, rate)
+    assert np.mean(np.asarray(new.ebar > st.ebar)) > 0.3  # many points yield in this step
+    for idx in [(0, 0, 0, 0), (2, 3, 1, 4), (1, 2, 0, 3), (2, 0, 1, 2)]:
+        s1, n1 = mat.update(eps[idx], jax.tree.map(lambda a, i=idx: a[i], st), rate[idx])
+        np.testing.assert_allclose(np.asarray(sig[idx]), np.asarray(s1), rtol=1e-12, atol=1e-3)
+        for a, b in zip(jax.tree.leaves(new), jax.tree.leaves(n1), strict=True):
+            np.testing.assert_allclose(np.asarray(a[idx]), np.asarray(b), rtol=1e-12, atol=1e-15)
