@@ -414,10 +414,8 @@ class ShellModel(eqx.Module):
         """Penalty self-contact energy (J) within each cross-section."""
         if not self.contact:
             return jnp.zeros((), x.dtype)
-        P = jnp.moveaxis(x, 1, 0)  # (nz, nt, 3)
         t = jnp.moveaxis(self.thickness, 1, 0)
         tseg = 0.5 * (t + jnp.roll(t, -1, 1))
-        tiny = jnp.finfo(x.dtype).tiny
         nt = self.n_theta
         ia = np.arange(nt)[:, None]
         ib = np.arange(nt)[None, :]
@@ -425,15 +423,16 @@ class ShellModel(eqx.Module):
         sep = np.minimum(sep, np.minimum(np.abs(ia - ib - 1) % nt, nt - np.abs(ia - ib - 1) % nt))
         keep = jnp.asarray(sep > self.contact_exclude)
         # node a against segment [b, b+1] of its own section, (nz, nt_a, nt_b), on separate
-        # x, y, z components: the (nz, nt, nt, 3) form with a trailing axis of 3 vectorises
-        # poorly on the CPU (the shell's sub-step spent a third of its time here)
-        pc = tuple(P[..., c] for c in range(3))
-        e = tuple((jnp.roll(v, -1, 1) - v)[:, None, :] for v in pc)
-        w = tuple(v[:, :, None] - v[:, None, :] for v in pc)
-        u = jnp.clip(_dot3(w, e) / jnp.maximum(_dot3(e, e), tiny), 0.0, 1.0)
-        # excluded pairs (a node and its own segments) get a dummy distance: no 0/0 in grads
-        r = tuple(jnp.where(keep[None], wi - u * ei, 1.0) for wi, ei in zip(w, e, strict=True))
-        d = jnp.sqrt(jnp.maximum(_dot3(r, r), tiny))
+        # x, y, z components (nz, nt): the (nz, nt, nt, 3) form with a trailing axis of 3
+        # vectorises poorly on the CPU (the shell's sub-step spent a third of its time here).
+        # An excluded pair's distance is masked below; its own segments' is exactly 0,
+        # where _pseg3's floor on the squared distance keeps the gradient 0, not 0/0
+        pc = tuple(jnp.moveaxis(x[..., i], 1, 0) for i in range(3))
+        d = _pseg3(
+            tuple(v[:, :, None] for v in pc),
+            tuple(v[:, None, :] for v in pc),
+            tuple(jnp.roll(v, -1, 1)[:, None, :] for v in pc),
+        )
         gap0 = 0.5 * (t[:, :, None] + tseg[:, None, :])
         pen = jnp.where(keep[None], jnp.maximum(gap0 - d, 0.0), 0.0)
         h = self.radius * self.dtheta
