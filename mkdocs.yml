@@ -2,6 +2,8 @@ site_name: jaximplode
 site_description: Differentiable JAX simulation of the underwater implosion of thin-walled metal cylinders
 docs_dir: docs
 strict: true
+validation:
+  anchors: warn
 exclude_docs: |
   hooks/
 hooks:
