@@ -6,7 +6,7 @@ Markers in a page's Markdown are replaced before it is rendered:
   ``implosion``) with its default, from the kind's own defaults dict
   (``jaximplode.config.get_kind(KIND).defaults``), and what the kind's validator accepts.
   The accepted column is found by probing: each scalar field of a built-in case of the kind
-  is set in turn to out-of-range values (a negative number, zero, an unknown string) and the
+  is set in turn to out-of-range values (a negative number, zero, 1000, an unknown string) and the
   message of the ``InputError`` that names the field is shown.
   A field that no probe gets refused shows nothing there (it may still be checked later, at
   build time, or take any value).
@@ -62,12 +62,12 @@ def _toml(value) -> str:
 def _probes(default):
     if isinstance(default, bool):
         return ()
-    # below-range probes only: the messages state both bounds, and a huge value would build
-    # a huge grid in the kinds whose validation is a build
+    # no huge values: the fluid kind's validation is a build, and a huge cell count or length
+    # would build a huge grid; the messages of the low probes state both bounds where there are
     if isinstance(default, int):
         return (-1, 0)
     if isinstance(default, float):
-        return (-1e30, 0.0)
+        return (-1e30, 0.0, 1e3)
     if isinstance(default, str):
         return ("not-a-choice",)
     return ()
