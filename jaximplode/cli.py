@@ -1,22 +1,29 @@
 """The ``jaximplode`` command line (host side).
 
-``jaximplode cases | run | collapse | show``; see ``jaximplode --help`` and ``INTERFACE.md``.
+``jaximplode cases | case | run | collapse | show``; see ``jaximplode --help`` and
+``INTERFACE.md``.
 
-Exit status: 0 done (also when the shell did not collapse); 2 invalid input; 3 the run went
-unphysical (results up to then saved); 130 interrupted (results up to then saved).
+Exit status: 0 done (also when the shell did not collapse); 2 invalid input (a bad case, a
+folder or file that cannot be read or written, a run that would not fit the memory budget);
+3 the run went unphysical (results up to then saved); 130 interrupted (results up to then
+saved).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import inspect
+import io
 import json
 import math
 import pathlib
 import sys
+import tempfile
 import time
 
 from .errors import InputError, UnphysicalError
-from .output import RunOutput
+from .output import RESULT_FILES, RunOutput
 
 __all__ = ["main"]
 
@@ -101,16 +108,74 @@ def _cmd_cases(args) -> int:
     return EXIT_OK
 
 
+def _cmd_case(args) -> int:
+    from .config import dump_case, load_case
+
+    sys.stdout.write(dump_case(load_case(args.name)))
+    return EXIT_OK
+
+
+def _os_reason(exc: OSError) -> str:
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    return f"{reason}: {exc.filename}" if exc.filename else reason
+
+
+def _prepare_outdir(outdir: pathlib.Path, names, overwrite: bool) -> None:
+    """Create `outdir` and check that it can be written; refuse one that holds earlier
+    results among `names` unless `overwrite`, which removes them. Raises ``InputError``."""
+    field = "--out"
+    if outdir.exists() and not outdir.is_dir():
+        raise InputError(field, str(outdir), "a folder", hint="it exists and is not a folder")
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=outdir):
+            pass
+    except OSError as exc:
+        raise InputError(
+            field, str(outdir), "a folder that can be created and written", hint=_os_reason(exc)
+        ) from None
+    stale = [n for n in names if (outdir / n).is_file() or (outdir / n).is_symlink()]
+    if not stale:
+        return
+    if not overwrite:
+        raise InputError(
+            field,
+            str(outdir),
+            "a folder without earlier results, or --overwrite to replace them",
+            hint=f"it holds {', '.join(stale)}",
+        )
+    for n in stale:
+        try:
+            (outdir / n).unlink()
+        except OSError as exc:
+            raise InputError(
+                field,
+                str(outdir),
+                "a folder whose earlier results can be removed",
+                hint=_os_reason(exc),
+            ) from None
+
+
+def _memory_budget(args):
+    from .memory import parse_size
+
+    return None if args.max_memory is None else parse_size(args.max_memory)
+
+
 def _cmd_run(args) -> int:
     from .config import dump_case
     from .io import atomic_write_text
+    from .memory import check as check_memory
 
     case, kind = _resolve(args.case, args.set)
     if kind.run is None:
         raise InputError("kind", kind.name, "a kind that can be run (try `jaximplode collapse`)")
+    check_memory(case, args.dtype, _memory_budget(args))
     outdir = pathlib.Path(args.out) if args.out else pathlib.Path("runs") / case["name"]
+    _prepare_outdir(outdir, RESULT_FILES, args.overwrite)
     case_toml = dump_case(case)
     atomic_write_text(outdir / "case.toml", case_toml)
+    quiet = args.quiet or args.no_progress
 
     if args.dtype == "float64":
         import jax
@@ -120,7 +185,7 @@ def _cmd_run(args) -> int:
 
     t0 = time.perf_counter()
     try:
-        out = kind.run(case, dtype=args.dtype, progress=not args.no_progress)
+        out = kind.run(case, dtype=args.dtype, progress=not quiet)
     except KeyboardInterrupt as exc:
         wall = time.perf_counter() - t0
         partial = exc.args[0] if exc.args and isinstance(exc.args[0], RunOutput) else None
@@ -157,18 +222,30 @@ def _cmd_run(args) -> int:
     if out.status == "interrupted":
         print(f"interrupted: results up to then saved in {outdir}", file=sys.stderr)
         return EXIT_INTERRUPTED
-    names = ", ".join(p.name for p in written)
-    print(f"{out.status}: wrote {outdir} ({names}, case.toml) in {wall:.3g} s", file=sys.stderr)
+    if not args.quiet:
+        names = ", ".join(p.name for p in written)
+        print(f"{out.status}: wrote {outdir} ({names}, case.toml) in {wall:.3g} s", file=sys.stderr)
     return EXIT_OK
 
 
 def _cmd_collapse(args) -> int:
     from .io import atomic_write_text
+    from .memory import check as check_memory
 
     case, kind = _resolve(args.case, args.set)
     if kind.collapse is None:
         raise InputError("kind", kind.name, "a kind with a collapse prediction")
-    text = _dumps(kind.collapse(case))
+    check_memory(case, "float64", _memory_budget(args), collapse=True)
+    if args.out:
+        _prepare_outdir(pathlib.Path(args.out), ("collapse.json",), args.overwrite)
+    if "progress" in inspect.signature(kind.collapse).parameters:
+        result = kind.collapse(case, progress=not args.quiet)
+    elif args.quiet:  # a predictor without a progress switch: keep its stderr to itself
+        with contextlib.redirect_stderr(io.StringIO()):
+            result = kind.collapse(case)
+    else:
+        result = kind.collapse(case)
+    text = _dumps(result)
     if args.out:
         atomic_write_text(pathlib.Path(args.out) / "collapse.json", text + "\n")
     print(text)
@@ -182,13 +259,11 @@ def _cmd_show(args) -> int:
     if path.is_dir():
         path = path / "results.h5"
     if not path.is_file():
-        raise InputError("RESULTS.h5", str(path), "an existing results file (or its folder)")
-    try:
-        summary = read_summary(path)
-    except OSError as exc:
+        hint = "no such file" if not path.exists() else "not a regular file"
         raise InputError(
-            "RESULTS.h5", str(path), "a readable HDF5 results file", hint=str(exc)
-        ) from None
+            "RESULTS.h5", str(path), "an existing results file (or its folder)", hint=hint
+        )
+    summary = read_summary(path)
     print(_dumps(summary))
     return EXIT_OK
 
@@ -208,9 +283,26 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_cmd_cases)
 
+    p = sub.add_parser(
+        "case",
+        help="print a case as TOML (all its fields, resolved) to start a case file from",
+        description="Print a built-in case (or a case file) as TOML with every field resolved "
+        "against its defaults: save it, edit it, run it with `jaximplode run FILE`.",
+    )
+    p.add_argument("name", metavar="NAME", help="a built-in case name (or a TOML case file)")
+    p.set_defaults(func=_cmd_case)
+
     set_help = (
         "override a field of the case by its dotted path, e.g. --set grid.cells=400 "
         "(VALUE is read as TOML, else as a string; repeatable)"
+    )
+    overwrite_help = (
+        "replace the results of an earlier run in DIR (results.h5, case.toml and the plots "
+        "jaximplode writes; other files are left alone)"
+    )
+    memory_help = (
+        "refuse a run whose estimated memory exceeds BYTES (e.g. 8G, 512M, 2e9; "
+        "default: the available memory less 10 %%, at least 256 MiB)"
     )
 
     p = sub.add_parser(
@@ -228,6 +320,11 @@ def _parser() -> argparse.ArgumentParser:
         help="floating-point precision of the run (default: float32)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress display on stderr")
+    p.add_argument(
+        "--quiet", action="store_true", help="print nothing on stderr but warnings and errors"
+    )
+    p.add_argument("--overwrite", action="store_true", help=overwrite_help)
+    p.add_argument("--max-memory", metavar="BYTES", help=memory_help)
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser(
@@ -239,6 +336,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("case", metavar="CASE", help="a built-in case name or a TOML case file")
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], help=set_help)
     p.add_argument("--out", metavar="DIR", help="also write DIR/collapse.json")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--overwrite", action="store_true", help="replace DIR/collapse.json")
+    p.add_argument("--max-memory", metavar="BYTES", help=memory_help)
     p.set_defaults(func=_cmd_collapse)
 
     p = sub.add_parser(
@@ -262,6 +362,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except OSError as exc:  # a file or folder that cannot be read or written
+        print(f"error: {_os_reason(exc)}", file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

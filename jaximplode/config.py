@@ -194,15 +194,24 @@ def load_case(spec: str) -> dict:
         return case
 
     path = pathlib.Path(spec)
-    if not path.is_file():
-        names = ", ".join(CASES) or "(none registered)"
-        raise InputError(
-            "case", spec, f"a built-in case name ({names}) or the path of a TOML case file"
+    names = ", ".join(CASES) or "(none registered)"
+    accepted = f"a built-in case name ({names}) or the path of a TOML case file"
+    if path.is_dir():
+        raise InputError("case", spec, accepted, hint=f"{spec} is a directory")
+    if not path.exists():
+        if looks_like_path or path.suffix:
+            raise InputError("case", spec, accepted, hint=f"file {spec} not found")
+        match = difflib.get_close_matches(spec, list(CASES), n=1)
+        hint = f"no built-in case or file {spec!r}" + (
+            f"; did you mean {match[0]}?" if match else ""
         )
+        raise InputError("case", spec, accepted, hint=hint)
     try:
         content = tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(str(path), "<file>", "a valid TOML case file", hint=str(exc)) from None
+    except OSError as exc:
+        raise InputError("case", spec, "a readable TOML case file", hint=_os_reason(exc)) from None
 
     base = content.pop("base", None)
     kind_name = content.pop("kind", None)
@@ -226,6 +235,12 @@ def load_case(spec: str) -> dict:
     case = resolve_case(kind, base, content)
     case["name"] = name
     return case
+
+
+def _os_reason(exc: OSError) -> str:
+    """``strerror: filename`` of an OSError, without its errno tuple."""
+    reason = exc.strerror or type(exc).__name__
+    return f"{reason}: {exc.filename}" if exc.filename else reason
 
 
 def _check_name(name):

@@ -10,7 +10,8 @@ The layout (see the user-facing contract, ``INTERFACE.md``):
 - ``/summary`` attributes (and ``diagnosis`` when the run stopped early).
 
 Files are written atomically: to a temporary file in the same folder, then ``os.replace``d
-onto the target, so a crash mid-write never leaves a half-written ``results.h5``.
+onto the target, so a crash mid-write never leaves a half-written ``results.h5``; the file
+then has the mode the user's umask gives a new file.
 """
 
 from __future__ import annotations
@@ -31,6 +32,13 @@ __all__ = ["write_results", "read_summary", "read_results", "atomic_write_text",
 _COMPRESS_MIN_SIZE = 4096
 
 
+def _umask() -> int:
+    """The process's umask (read by setting it and putting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_path(path, suffix: str = ".tmp"):
     """Yield a temporary path next to ``path``; on success it replaces ``path``.
@@ -46,6 +54,8 @@ def atomic_path(path, suffix: str = ".tmp"):
         yield pathlib.Path(tmp)
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
+        # mkstemp creates the file private (0600); the result gets the mode of any new file
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -187,15 +197,42 @@ def _py(value):
     return value
 
 
+# Root attributes every results file carries; a file without them is not a jaximplode result.
+_REQUIRED_ATTRS = ("jaximplode_version", "status")
+
+
 def read_summary(path) -> dict:
     """The summary of a results file: root attributes (without ``case``) and ``/summary``.
 
-    Values are plain Python (str, int, float, bool, lists).
+    Values are plain Python (str, int, float, bool, lists). Raises ``InputError`` for a file
+    that is not HDF5, is damaged, or is not a jaximplode result (no ``jaximplode_version``
+    and ``status`` root attributes).
     """
-    with h5py.File(path, "r") as f:
-        out = {k: _py(v) for k, v in f.attrs.items() if k != "case"}
-        if "summary" in f:
-            out.update({k: _py(v) for k, v in f["summary"].attrs.items()})
+    from .errors import InputError
+
+    field = "RESULTS.h5"
+    try:
+        with h5py.File(path, "r") as f:
+            out = {k: _py(v) for k, v in f.attrs.items() if k != "case"}
+            missing = [k for k in _REQUIRED_ATTRS if k not in out]
+            if missing:
+                raise InputError(
+                    field,
+                    str(path),
+                    "a jaximplode results file",
+                    hint=f"an HDF5 file without the root attributes {', '.join(missing)}",
+                )
+            if "summary" in f:
+                out.update({k: _py(v) for k, v in f["summary"].attrs.items()})
+    except InputError:
+        raise
+    except Exception as exc:  # h5py reports damage as OSError, KeyError, RuntimeError...
+        raise InputError(
+            field,
+            str(path),
+            "a readable HDF5 results file",
+            hint=f"{type(exc).__name__}: {exc}",
+        ) from None
     return out
 
 

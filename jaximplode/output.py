@@ -10,6 +10,17 @@ import dataclasses
 
 import numpy as np
 
+# The files a run writes into its output folder (what `jaximplode run --overwrite` replaces):
+# the results, the resolved case and the plots of jaximplode.plot.
+RESULT_FILES = (
+    "results.h5",
+    "case.toml",
+    "pressure.png",
+    "energy.png",
+    "fields.png",
+    "implosion.png",
+)
+
 
 @dataclasses.dataclass
 class RunOutput:

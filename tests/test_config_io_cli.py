@@ -4,7 +4,9 @@ compile)."""
 from __future__ import annotations
 
 import json
+import os
 import pathlib
+import stat
 import subprocess
 import sys
 
@@ -421,3 +423,51 @@ def test_plots_2d_and_plot_selection(tmp_path):
     assert [q.name for q in paths] == ["fields.png", "pressure.png"]
     assert all(q.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for q in paths)
     assert sorted(q.name for q in (tmp_path / "plots").iterdir()) == ["fields.png", "pressure.png"]
+
+
+# --------------------------------------------------------------------------------------------
+# output folders: umask, reruns, --overwrite, --quiet; `jaximplode case`
+
+
+def test_outputs_follow_the_umask(tmp_path):
+    old = os.umask(0o027)
+    try:
+        assert main(["run", "fake-tube", "--out", "u", "--quiet"]) == 0
+    finally:
+        os.umask(old)
+    for p in (tmp_path / "u").iterdir():
+        assert stat.S_IMODE(p.stat().st_mode) == 0o640, (p.name, oct(p.stat().st_mode))
+
+
+def test_rerun_into_results_refuses_unless_overwrite(tmp_path, capsys):
+    assert main(["run", "fake-tube", "--out", "r", "--quiet"]) == 0
+    keep = tmp_path / "r" / "notes.txt"
+    keep.write_text("mine")
+    stale = tmp_path / "r" / "implosion.png"  # a plot jaximplode writes, not this kind
+    stale.write_bytes(b"old")
+    capsys.readouterr()
+    assert main(["run", "fake-tube", "--out", "r", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "--overwrite" in err and "results.h5" in err
+    assert main(["run", "fake-tube", "--out", "r", "--quiet", "--overwrite"]) == 0
+    assert keep.read_text() == "mine" and not stale.exists()
+    assert jio.read_summary(tmp_path / "r" / "results.h5")["status"] == "done"
+
+
+def test_quiet_prints_nothing_on_success(capsys):
+    assert main(["run", "fake-tube", "--out", "q", "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+    assert main(["run", "fake-tube", "--out", "q2"]) == 0
+    assert "wrote" in capsys.readouterr().err
+    assert main(["collapse", "fake-tube", "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_case_command_prints_resolved_toml(tmp_path, capsys):
+    assert main(["case", "fake-tube"]) == 0
+    text = capsys.readouterr().out
+    path = tmp_path / "start.toml"
+    path.write_text(text)
+    case = load_case(str(path))
+    assert case == {**load_case("fake-tube"), "name": "fake-tube"}
+    assert main(["case", "no-such-case"]) == 2

@@ -34,6 +34,7 @@ import warnings
 import numpy as np
 
 from jaximplode.cases.registry import BuiltinCase, CaseKind, register_case, register_kind
+from jaximplode.checks import finite_tree, integer, number
 from jaximplode.errors import InputError
 
 __all__ = ["SHELL_DEFAULTS", "validate", "build_model", "collapse", "resolved_material"]
@@ -121,7 +122,7 @@ def _modes(case):
                     float(md.get("phase", 0.0)),
                 )
             )
-        except (KeyError, TypeError, ValueError) as e:
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as e:
             raise InputError(
                 f"imperfections.modes[{i}]", md, "a table {n, m, amplitude (m), phase (rad)}"
             ) from e
@@ -129,20 +130,35 @@ def _modes(case):
 
 
 def _check_positive(case, path):
-    v = _get(case, path)
-    if not isinstance(v, (int, float)) or not v > 0:
-        raise InputError(path, v, "> 0")
+    number(path, _get(case, path), 0, accepted="a finite number > 0 (m)")
+
+
+# Solver numbers: (path, lower bound, upper bound, accepted) with lo < v <= hi.
+_SOLVER_BOUNDS = (
+    ("fast_periods", 0.0, None, "> 0 (lowest-mode periods)"),
+    ("fast_fraction", 0.0, 1.0, "in (0, 1]"),
+    ("slow_periods", 0.0, None, "> 0 (lowest-mode periods)"),
+    ("overshoot", 0.0, None, "> 0 (times the reference pressure)"),
+    ("damping_ratio", 0.0, None, "> 0"),
+    ("max_ramps", 0.0, None, "> 0"),
+)
 
 
 def validate(case: dict) -> None:
     """Check a shell case; raise :class:`InputError` naming the field, warn on thick walls."""
+    finite_tree(case)
     for p in ("tube.thickness", "tube.outer_diameter", "tube.length"):
         _check_positive(case, p)
     R, t, L = _geometry(case)
+    D = float(case["tube"]["outer_diameter"])
     if R <= t / 2:
         raise InputError(
-            "tube.outer_diameter", case["tube"]["outer_diameter"], f"> 2 x thickness = {2 * t} m"
+            "tube.thickness",
+            case["tube"]["thickness"],
+            f"< outer_diameter / 2 = {D / 2:.6g} m (tube.outer_diameter = {D:.6g} m)",
         )
+    if not isinstance(case["material"].get("name", "Al6061-T6"), str):
+        raise InputError("material.name", case["material"]["name"], "a material name")
     if t / R > 0.1:
         warnings.warn(
             f"tube.thickness = {t} m gives t/R = {t / R:.3f}, above the thin-shell range "
@@ -188,14 +204,11 @@ def validate(case: dict) -> None:
         raise InputError("ends.condition", ends["condition"], '"free", "rigid" or "held"')
     if ends.get("rotation", "pinned") not in ("pinned", "clamped"):
         raise InputError("ends.rotation", ends["rotation"], '"pinned" or "clamped"')
+    number("ends.cap_mass", ends.get("cap_mass", 0.0), 0.0, lo_open=False, accepted=">= 0 kg")
     mesh = case["mesh"]
-    nt, nz = mesh["n_theta"], mesh["n_z"]
-    if not isinstance(nt, int) or nt < 16:
-        raise InputError("mesh.n_theta", nt, "an integer >= 16")
-    if not isinstance(nz, int) or nz < 5:
-        raise InputError("mesh.n_z", nz, "an integer >= 5")
-    if not isinstance(mesh.get("n_zeta", 5), int) or mesh.get("n_zeta", 5) < 5:
-        raise InputError("mesh.n_zeta", mesh.get("n_zeta"), "an integer >= 5")
+    nt = integer("mesh.n_theta", mesh["n_theta"], 16)
+    nz = integer("mesh.n_z", mesh["n_z"], 5)
+    integer("mesh.n_zeta", mesh.get("n_zeta", 5), 5)
     # the lobe count the mesh must resolve: von Mises' n and any imperfection harmonic
     from jaximplode.shell.buckling import von_mises_minimum
 
@@ -208,10 +221,14 @@ def validate(case: dict) -> None:
     m_need = max([1] + [m for _, m, a, _ in modes if a != 0.0])
     if nz < 4 * m_need + 1:
         raise InputError("mesh.n_z", nz, f">= {4 * m_need + 1} for m = {m_need} half-waves")
-    if float(case["load"]["internal_pressure"]) < 0:
-        raise InputError("load.internal_pressure", case["load"]["internal_pressure"], ">= 0 Pa")
-    if not float(case["load"]["gas_gamma"]) > 1.0:
-        raise InputError("load.gas_gamma", case["load"]["gas_gamma"], "> 1")
+    load = case["load"]
+    number(
+        "load.internal_pressure", load["internal_pressure"], 0.0, lo_open=False, accepted=">= 0 Pa"
+    )
+    number("load.gas_gamma", load["gas_gamma"], 1.0, accepted="> 1")
+    for key, lo, hi, accepted in _SOLVER_BOUNDS:
+        if key in case["solver"]:
+            number(f"solver.{key}", case["solver"][key], lo, hi, accepted=accepted)
     if case["solver"]["dtype"] not in ("float32", "float64"):
         raise InputError("solver.dtype", case["solver"]["dtype"], '"float32" or "float64"')
     if case["solver"].get("method", "static") not in ("static", "dynamic"):
