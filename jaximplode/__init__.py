@@ -5,8 +5,12 @@ The public surface (re-exports only); see the README for the command line and ca
 
 __version__ = "0.1.0"
 
+from .builders import coupled_solver as coupled_solver
+from .builders import fluid_nodes as fluid_nodes
+from .builders import shell_model as shell_model
 from .design import Design as Design
 from .design import ImplosionDesign as ImplosionDesign
+from .discretisation import Discretisation as Discretisation
 from .eos import IdealGas as IdealGas
 from .eos import LinearPolynomial as LinearPolynomial
 from .eos import MieGruneisen as MieGruneisen
@@ -43,6 +47,14 @@ from .fluid.solver import ForwardEuler as ForwardEuler
 from .grid import Grid as Grid
 from .grid import progressive_nodes as progressive_nodes
 from .grid import uniform_nodes as uniform_nodes
+from .params import Caps as Caps
+from .params import Confinement as Confinement
+from .params import Gas as Gas
+from .params import Imperfections as Imperfections
+from .params import Loading as Loading
+from .params import Material as Material
+from .params import Params as Params
+from .params import Tube as Tube
 from .simulate import Solution as Solution
 from .simulate import advance as advance
 from .simulate import run_host as run_host

@@ -1,13 +1,17 @@
-"""The coupled implosion as a differentiable function of the tube's design.
+"""The coupled implosion as a differentiable function of its parameters.
 
-:class:`ImplosionDesign` wraps the whole path a designer differentiates: the design
-(:class:`Design`: wall thickness, Young's modulus, ovality) enters the shell model; the
+:class:`ImplosionDesign` wraps the whole path a designer differentiates: the parameters
+(any leaf of :class:`~jaximplode.params.Params`, or the three-number :class:`Design`: wall
+thickness, Young's modulus, ovality, a shorthand for those leaves of the case's ``Params``)
+enter the shell model (:func:`jaximplode.builders.shell_model`) and the coupled build
+(:func:`jaximplode.builders.coupled_solver`); the
 predictor's volume-controlled relaxation ramp (:func:`~jaximplode.shell.predict_collapse`'s
 dynamic path, a fixed number of steps) gives the pre-collapse equilibrium and the collapse
 pressure; the coupled run (mode (b), the fluid at rest at the collapse pressure, triggered
 as in ``loading``) gives the sensor histories. Everything between the design and the
-histories is traced, so ``jax.jacfwd`` gives d(peak pressure)/d(design) and ``jax.vmap``
-a sweep.
+histories is traced, so ``jax.jacfwd`` gives d(peak pressure)/d(parameters) and ``jax.vmap``
+a sweep. The static half (mesh and cell counts, step counts, options) is the case's
+:class:`~jaximplode.discretisation.Discretisation`, with its shell sub-step count fixed.
 
 What is held fixed at the nominal design (host-side numbers, chosen once in the
 constructor, so that shapes and step counts are static):
@@ -48,7 +52,9 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from .discretisation import Discretisation
 from .errors import InputError
+from .params import Params
 
 __all__ = ["Design", "ImplosionDesign"]
 
@@ -160,6 +166,8 @@ class ImplosionDesign:
         self.n_predictor_steps = self.n_predictor_blocks * kp
         self.ramp = rs
         self.sensor_names = tuple(IK.sensor_table(case))
+        self.disc = Discretisation.from_case(case, dtype)
+        self.nominal_params = Params.from_case(case).astype(dtype)
         f = jnp.float64 if dtype == "float64" else jnp.float32
         self.nominal = Design(
             jnp.asarray(float(case["tube"]["thickness"]), f),
@@ -168,17 +176,27 @@ class ImplosionDesign:
         )
 
     # -- traced ---------------------------------------------------------------------------
-    def predictor(self, design: Design):
+    def params(self, design: Design | Params | None = None) -> Params:
+        """The :class:`~jaximplode.params.Params` of `design`: a ``Params`` as it is, a
+        :class:`Design` as the case's parameters (in this design's dtype) with its three
+        leaves in place, None the case's own."""
+        from .cases.implosion_kind import with_design
+
+        if isinstance(design, Params):
+            return design
+        base = self.nominal_params
+        if design is None:
+            return base
+        return with_design(base, thickness=design.thickness, E=design.E, ovality=design.ovality)
+
+    def predictor(self, design: Design | Params):
         """The shell alone on its volume-controlled ramp: ``(model, state)``, the state
         holding the peak-load equilibrium (``x_peak``, ``hist_peak``, ``p_peak``)."""
-        from .cases import shell_cases as SC
+        from .builders import shell_model
         from .shell.collapse import _load
         from .shell.dynamics import init_state, simulate
 
-        model = SC.build_model(
-            self.case, contact=False, thickness=design.thickness, E=design.E,
-            ovality=design.ovality,
-        )  # fmt: skip
+        model = shell_model(self.params(design), self.disc, contact=False)
         load = _load(model, self.ramp)
         dt, damp = (jnp.asarray(v, model.X.dtype) for v in (self.ramp.dt, self.ramp.damping))
         s0 = init_state(model, load, dt=self.ramp.dt)
@@ -194,27 +212,25 @@ class ImplosionDesign:
         )
         return model, s
 
-    def collapse_pressure(self, design: Design) -> jax.Array:
+    def collapse_pressure(self, design: Design | Params) -> jax.Array:
         """The predictor's collapse pressure (Pa, overpressure over the air inside): the
         peak external pressure of the ramp."""
         model, s = self.predictor(design)
         return s.p_peak - model.gas_pressure
 
-    def trace(self, design: Design) -> dict:
+    def trace(self, design: Design | Params) -> dict:
         """The coupled run's per-step reductions (the ``CoupledSolver.reductions`` of
         ``results.h5``'s histories, each with a leading axis of ``n_steps``): ``t`` (s),
         ``sensors`` ``(n_steps, n_sensors)`` (Pa, absolute, in ``sensor_names`` order),
         the energies (J), ``r_min`` (m) and ``valid`` (False for the steps after
         ``t_end``); plus ``collapse_pressure`` (Pa, overpressure) and ``result`` (the fluid
         state's final result code: 0 when the run stayed physical)."""
-        from .cases import implosion_kind as IK
+        from .builders import coupled_solver
         from .coupling.coupled import block
 
-        model, s = self.predictor(design)
-        cs, st, sensors = IK.build_coupled(
-            self.case, self.dtype, s.x_peak, s.hist_peak, s.p_peak,
-            thickness=design.thickness, E=design.E, ovality=design.ovality,
-        )  # fmt: skip
+        params = self.params(design)
+        model, s = self.predictor(params)
+        cs, st, sensors = coupled_solver(params, self.disc, s.x_peak, s.hist_peak, s.p_peak)
         t1 = jnp.asarray(self.t_end, cs.fluid.grid.nodes[0].dtype)
         inner = jax.checkpoint(block(cs, sensors, t1, self.block_steps))
         st, h = jax.lax.scan(lambda c, _: inner(c), st, None, length=self.n_blocks)
@@ -223,7 +239,7 @@ class ImplosionDesign:
         h["result"] = st.fluid.result
         return h
 
-    def peak_pressure(self, design: Design, sensor: str | None = None) -> jax.Array:
+    def peak_pressure(self, design: Design | Params, sensor: str | None = None) -> jax.Array:
         """The largest pressure (Pa, absolute) at `sensor` (a name of ``sensor_names``;
         default the first) over the run; NaN if the run went unphysical (nonzero result
         code), so that an optimiser cannot take it for a value."""

@@ -488,118 +488,48 @@ def build_coupled(
     """``(CoupledSolver, CoupledState, Sensors)`` of a validated case: the shell starts at
     `shell_x0` / `shell_hist0` (its own frame, e.g. the predictor's pre-collapse
     equilibrium), the water at rest at `p_hold` (Pa, absolute). `thickness`, `E`,
-    `ovality` may be traced (design gradients)."""
-    import dataclasses
+    `ovality` may be traced (design gradients).
 
-    import equinox as eqx
+    The case is loaded as :class:`~jaximplode.params.Params` and a
+    :class:`~jaximplode.discretisation.Discretisation` and built by
+    :func:`jaximplode.builders.coupled_solver`. A concrete float32 build takes its shell's
+    reference metrics and its split start from the float64 build
+    (:func:`_float32_reference`)."""
+    from ..builders import coupled_solver
+    from ..discretisation import Discretisation
+    from ..params import Params
 
-    from ..coupling import AddedMass, CoupledSolver, column_maps
-    from ..fluid import boundary as B
-    from ..fluid.diagnostics import Sensors
-    from ..fluid.model import FluidModel
-    from ..fluid.reconstruction import MUSCL, FirstOrder, Minmod, MonotonizedCentral, VanLeer
-    from ..fluid.solver import FluidSolver
-    from ..grid import Grid
-    from ..shell.dynamics import init_state
-
-    dt_ = _dtype(dtype)
-    rn, zn, za, zb = fluid_nodes(case)
-    grid = Grid((jnp.asarray(rn, dt_), jnp.asarray(zn, dt_)), "axisymmetric")
-    water = build_material("water", case["water"])
-    water = jax.tree.map(lambda v: jnp.asarray(v, dt_) if eqx.is_inexact_array(v) else v, water)
-    model = FluidModel((water,), ("water",), 2)
-    ld, st = case["loading"], case["setup"]
-    p_hold = jnp.asarray(p_hold, dt_)
-    times = jnp.asarray([0.0, float(ld["trigger_time"])], dt_)
-    p_t = p_hold * jnp.asarray([1.0, 1.0 + float(ld["trigger_overpressure"])], dt_)
-    if st["kind"] == "semi-confined":
-        top = (
-            B.Reservoir(p_res=p_t, times=times)
-            if st["open_end"] == "reservoir"
-            else B.PressureInlet(p_far=p_t, times=times)
-        )
-        bcs = ((B.Axis(), B.Wall()), (B.Wall(), top))
-    else:
-        far = B.PressureInlet(p_far=p_t, times=times)
-        bcs = ((B.Axis(), far), (far, far))
-    num = case["numerics"]
-    lim = {"van-leer": VanLeer, "minmod": Minmod, "mc": MonotonizedCentral}
-    if num["limiter"] not in lim:
-        raise InputError("numerics.limiter", num["limiter"], ", ".join(lim))
-    if num["reconstruction"] not in ("muscl", "first-order"):
-        raise InputError("numerics.reconstruction", num["reconstruction"], "muscl, first-order")
-    rec = MUSCL(lim[num["limiter"]]()) if num["reconstruction"] == "muscl" else FirstOrder()
-    fluid = FluidSolver(
-        model, grid, bcs, reconstruction=rec, riemann=riemann_solver(case), cfl=float(num["cfl"])
-    )
-    # the shell, in the fluid's frame (its axis the fluid's axis, its low cap at z_a)
-    c = copy.deepcopy(case)
-    c["solver"]["dtype"] = dtype
-    contact = bool(case["shell_contact"]["enabled"])
-    shell = SC.build_model(
-        c,
-        contact=contact,
-        thickness=thickness,
-        E=E,
-        ovality=ovality,
-        contact_stiffness=float(case["shell_contact"]["stiffness"]),
-        contact_rows=bool(case["shell_contact"].get("rows", False)),
-    )
-    shift = jnp.asarray([0.0, 0.0, za], dt_)
-    shell = dataclasses.replace(shell, X=shell.X + shift)
-    x0 = jnp.asarray(shell_x0, dt_) + shift
-    x_lo0 = None
+    params = with_design(Params.from_case(case), thickness=thickness, E=E, ovality=ovality)
+    disc = Discretisation.from_case(case, dtype)
     concrete = all(
         v is None or not isinstance(v, jax.core.Tracer) for v in (shell_x0, thickness, E, ovality)
     )
-    if dt_ == jnp.float32 and concrete:
+    reference = None
+    if _dtype(dtype) == jnp.float32 and concrete:
+        c = copy.deepcopy(case)
+        c["solver"]["dtype"] = dtype
         design = {"thickness": thickness, "E": E, "ovality": ovality}
-        shell, x0, x_lo0 = _float32_reference(c, shell, shell_x0, za, contact, design)
-    hist0 = jax.tree.map(lambda v: jnp.asarray(v, dt_), shell_hist0)
-    R, t, L, Ro = _shell_geometry(case)
-    Wc, Wr, j0, j1 = column_maps(zn, za, L, shell.n_z)
-    cp = case["coupling"]
-    am = AddedMass.build(shell, water.rho0, enabled=bool(cp["added_mass"]))
-    n_sub = int(cp["shell_substeps"])
-    if n_sub <= 0:
-        dtf = float(num["cfl"]) * float(np.min(np.diff(zn).min())) / float(case["water"]["C"])
-        dts = float(shell.stable_dt(float(cp["shell_safety"])))
-        n_sub = max(1, math.ceil(dtf / dts))
-    caps = None
-    if cp["cap_load"] == "columns":
-        from ..coupling.caps import CapColumns
+        contact = bool(case["shell_contact"]["enabled"])
 
-        caps = CapColumns.build(zn, za, L, shell.X)
-    cs = CoupledSolver(
-        fluid,
-        shell,
-        jnp.asarray(za, dt_),
-        jnp.asarray(Wc, dt_),
-        jnp.asarray(Wr, dt_),
-        am,
-        jnp.asarray(float(cp["shell_safety"]), dt_),
-        n_sub=n_sub,
-        phi_mix=float(cp["phi_mix"]),
-        confinement=_confinement(case, dt_),
-        caps=caps,
+        def reference(shell, za):
+            return _float32_reference(c, shell, shell_x0, za, contact, design)
+
+    return coupled_solver(
+        params, disc, shell_x0, shell_hist0, p_hold, nodes=fluid_nodes(case), reference=reference
     )
-    rho_w = _water_density_at(water, p_hold)
-    q = jnp.stack(
-        [
-            jnp.full(grid.shape, rho_w, dt_),
-            jnp.zeros(grid.shape, dt_),
-            jnp.zeros(grid.shape, dt_),
-            jnp.full(grid.shape, p_hold, dt_),
-        ]
-    )
-    U0 = model.prim_to_cons(q)
-    s0 = init_state(
-        shell, cs.station_load(jnp.full(grid.shape[1:], p_hold)), x0=x0, dt=1e-7, hist0=hist0
-    )
-    state = cs.init(U0, s0, x_lo=x_lo0)
-    names = tuple(sensor_table(case))
-    pos = jnp.asarray([sensor_table(case)[n] for n in names], dt_)
-    return cs, state, Sensors(pos, names)
+
+
+def with_design(params, *, thickness=None, E=None, ovality=None):
+    """`params` with the given wall thickness (m; the outer diameter kept), Young's modulus
+    (Pa) and ovality (-) in place of its own (None keeps a leaf)."""
+    for get, v in (
+        (lambda p: p.tube.thickness, thickness),
+        (lambda p: p.material.E, E),
+        (lambda p: p.imperfections.ovality, ovality),
+    ):
+        if v is not None:
+            params = eqx.tree_at(get, params, v)
+    return params
 
 
 def _float32_reference(case, shell, shell_x0, za, contact, design):

@@ -1,0 +1,193 @@
+"""``jaximplode.Params`` and ``Discretisation``: every physical input a traced leaf.
+
+- CI: the case builder through ``Params`` is the case builder (the fluid grid as a traced
+  function of the geometry equals the host grid to the bit); a traced build equals the
+  concrete one; each shell leaf's ``jax.jvp`` of a short shell run against central
+  differences (float64).
+- slow: each leaf that acts on the coupled run, ``jax.jvp`` of a short coarse coupled run's
+  sensor-pressure integral against central differences.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaximplode.builders import coupled_solver, fluid_nodes, shell_model
+from jaximplode.cases import implosion_kind as IK
+from jaximplode.discretisation import Discretisation
+from jaximplode.params import Params
+
+from ..coupling.helpers import implosion_case
+
+FREE = (
+    "grid.cell_size=0.0045",
+    "mesh.n_theta=16",
+    "mesh.n_z=9",
+    "setup.domain_radius=0.15",
+    "setup.domain_half_length=0.3",
+    "grid.ratio=1.08",
+    "shell_contact.enabled=false",
+)
+
+
+def _case(name, *sets):
+    c = implosion_case(name, *sets)
+    IK.validate(c)
+    return c
+
+
+@pytest.mark.parametrize(
+    "name, sets",
+    [
+        ("free-field", FREE),
+        ("free-field", FREE[:3] + ("setup.domain_radius=0.1", "setup.domain_half_length=0.2")),
+        ("experiment", ("grid.cell_size=0.0045", "setup.end_correction=0.05")),
+        ("experiment", ("grid.cell_size=0.0045", "setup.confinement_length=0.5")),
+    ],
+)
+def test_traced_grid_is_the_host_grid(name, sets):
+    """The grid from Params at the case's counts equals the case builder's, bit for bit,
+    with and without the graded segments; under jit (traced geometry) within 1e-15."""
+    case = _case(name, *sets)
+    p, d = Params.from_case(case), Discretisation.from_case(case)
+    host = IK.fluid_nodes(case)
+    mine = fluid_nodes(p, d)
+    for a, b in zip(host, mine, strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    traced = jax.jit(lambda q: fluid_nodes(q, d))(p.astype("float64"))
+    for a, b in zip(host, traced, strict=True):
+        np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-15, atol=1e-16)
+    assert d.n_cells == (host[0].size - 1, host[1].size - 1)
+
+
+def test_traced_coupled_build_equals_the_concrete_one():
+    """The whole coupled build traced in Params (jit) against the concrete case build:
+    every leaf of the solver and the initial state within 1e-12 (float64). The water's
+    conserved energy at rest is the small difference of its pressure and reference-curve
+    terms (about -2e-6 J/m^3 against pressures of 3 MPa), so it is compared through the
+    primitive variables."""
+    case = _case("experiment", "grid.cell_size=0.0045", "setup.confinement_wall=elastic")
+    case["coupling"]["shell_substeps"] = 4
+    p, d = Params.from_case(case), Discretisation.from_case(case)
+    x0 = np.asarray(shell_model(p, d).X) * 1.001
+    sm = shell_model(p, d)
+    from jaximplode.shell.dynamics import PressureRamp, init_state
+
+    h0 = init_state(sm, PressureRamp(0.0), dt=1e-7).hist
+    ref = IK.build_coupled(case, "float64", x0, h0, 3.0e6)
+    out = eqx.filter_jit(lambda q: coupled_solver(q, d, x0, h0, 3.0e6))(p.astype("float64"))
+    model = ref[0].fluid.model
+    for a, b in ((ref[1].fluid.U, out[1].fluid.U),):
+        np.testing.assert_allclose(
+            np.asarray(model.cons_to_prim(b)), np.asarray(model.cons_to_prim(a)), rtol=1e-12
+        )
+    no_u = lambda t: eqx.tree_at(lambda t: t[1].fluid.U, t, jnp.zeros(()))
+    la, ta = jax.tree.flatten(no_u(ref))
+    lb, tb = jax.tree.flatten(no_u(out))
+    assert ta == tb
+    for a, b in zip(la, lb, strict=True):
+        scale = float(np.max(np.abs(np.asarray(a)), initial=0.0))
+        np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-12, atol=1e-14 * scale)
+
+
+# -- shell leaves: jvp of a short shell run against central differences --------------------
+SHELL_LEAVES = {
+    "tube.outer_diameter": lambda p: p.tube.outer_diameter,
+    "tube.thickness": lambda p: p.tube.thickness,
+    "tube.length": lambda p: p.tube.length,
+    "material.E": lambda p: p.material.E,
+    "material.nu": lambda p: p.material.nu,
+    "material.rho": lambda p: p.material.rho,
+    "material.yield_stress": lambda p: p.material.yield_stress,
+    "material.tangent_modulus": lambda p: p.material.tangent_modulus,
+    "material.beta": lambda p: p.material.beta,
+    "material.cowper_symonds_C": lambda p: p.material.cowper_symonds_C,
+    "material.cowper_symonds_P": lambda p: p.material.cowper_symonds_P,
+    "imperfections.ovality": lambda p: p.imperfections.ovality,
+    "imperfections.eccentricity": lambda p: p.imperfections.eccentricity,
+    "imperfections.amplitudes": lambda p: p.imperfections.amplitudes,
+    "imperfections.phases": lambda p: p.imperfections.phases,
+    "caps.mass": lambda p: p.caps.mass,
+    "gas.pressure": lambda p: p.gas.pressure,
+    "gas.gamma": lambda p: p.gas.gamma,
+}
+
+
+def _shell_setup():
+    """A 16 x 9 specimen-like tube, rate dependent, with a mode-3 imperfection, crushed by a
+    sudden 12 MPa (far above its collapse pressure) for 300 steps (0.16 ms): it yields (65 J
+    of plastic work), and parts of the
+    wall unload, so every material constant acts."""
+    case = _case(
+        "free-field",
+        *FREE,
+        "material.cowper_symonds_C=6500",
+        "material.cowper_symonds_P=4",
+        "material.beta=0.5",
+        "imperfections.eccentricity=0.05",
+        "ends.cap_mass=0.01",
+    )
+    case["imperfections"]["modes"] = [{"n": 3, "m": 1, "amplitude": 2e-5, "phase": 0.3}]
+    return Params.from_case(case).astype("float64"), Discretisation.from_case(case)
+
+
+def _shell_quantity(d, dt, n_steps=300):
+    """The volume lost times the pressure plus the plastic work (J) after `n_steps` of `dt`
+    (s, fixed, so that the end time does not move with the parameters)."""
+    from jaximplode.shell.dynamics import PressureRamp, init_state, simulate
+
+    def f(p):
+        m = shell_model(p, d)
+        load = PressureRamp(12.0e6)
+        s0 = init_state(m, load, dt=dt)
+        s, _ = simulate(m, s0, load, dt=dt, n_save=1, save_every=n_steps, checkpoint=False)
+        # the volume lost and the plastic work, both in J-like units of p dV
+        dv = m.volume(s.x) - m.volume(m.X)
+        return dv * 12.0e6 + s.Wp
+
+    return f
+
+
+def _perturbed(p, leaves, e):
+    """`p` with ``e[i]`` added to the i-th leaf of `leaves` (to every entry of an array)."""
+    for k, get in enumerate(leaves.values()):
+        p = eqx.tree_at(get, p, get(p) + e[k])
+    return p
+
+
+def _jvps_and_differences(f, p, leaves, rel=1e-6):
+    """Forward-mode derivatives of ``f(p)`` along each leaf (one ``jax.jacfwd``, so one
+    compile) and central differences with steps ``rel`` times the leaf (absolute 1e-3 for a
+    leaf at 0): ``{name: (jvp, central difference, f(p))}``. A small step: the crushed
+    tube's response curves within 1e-4 of the thickness (the difference quotient there is
+    twice the derivative), and float64 leaves the quotient at 1e-6 exact to about 1e-10."""
+    n = len(leaves)
+    g = jax.jit(lambda e: f(_perturbed(p, leaves, e)))
+    J = np.asarray(jax.jit(jax.jacfwd(lambda e: f(_perturbed(p, leaves, e))))(jnp.zeros(n)))
+    f0 = float(g(jnp.zeros(n)))
+    out = {}
+    for k, (name, get) in enumerate(leaves.items()):
+        v = float(jnp.max(jnp.abs(get(p))))
+        h = rel * v if v > 0 else 1e-3
+        e = np.zeros(n)
+        e[k] = h
+        fd = (float(g(jnp.asarray(e))) - float(g(jnp.asarray(-e)))) / (2 * h)
+        out[name] = (float(J[k]), fd, f0)
+    return out
+
+
+@pytest.fixture(scope="module")
+def shell_jvps():
+    p, d = _shell_setup()
+    dt = 0.5 * float(shell_model(p, d).stable_dt(0.8))
+    return _jvps_and_differences(_shell_quantity(d, dt), p, SHELL_LEAVES)
+
+
+@pytest.mark.parametrize("name", list(SHELL_LEAVES))
+def test_shell_leaf_jvp_matches_central_differences(shell_jvps, name):
+    g, fd, f0 = shell_jvps[name]
+    print(f"\n{name}: jvp {g:.6e}, central difference {fd:.6e}, f {f0:.4e}")
+    assert np.isfinite(g) and g != 0.0
+    assert abs(g - fd) <= 0.05 * abs(fd)
