@@ -39,22 +39,13 @@ __all__ = [
 ]
 
 
-def _leaf(x):
-    # a host-side Params (from a case) keeps float64 numpy leaves, so that a concrete build
-    # rounds to the run's dtype once, where the case's numbers enter the model, exactly as
-    # a build straight from the case dict; traced and user-given JAX arrays stay as they are
-    if isinstance(x, jax.Array | jax.core.Tracer):
-        return x
-    return np.asarray(x, np.float64)
-
-
 class Tube(eqx.Module):
     """The tube: `outer_diameter` D (m), mean wall `thickness` t (m), `length` L (m) between
     its end caps. The shell's mid-surface radius is ``(D - t) / 2``."""
 
-    outer_diameter: jax.Array = eqx.field(converter=_leaf)
-    thickness: jax.Array = eqx.field(converter=_leaf)
-    length: jax.Array = eqx.field(converter=_leaf)
+    outer_diameter: jax.Array  # m
+    thickness: jax.Array  # m, the mean wall
+    length: jax.Array  # m, between the caps
 
     @property
     def radius(self) -> jax.Array:
@@ -69,14 +60,14 @@ class Material(eqx.Module):
     `cowper_symonds_C` (1/s) and `cowper_symonds_P` (-), which act only where the
     discretisation's ``rate_dependent`` is set."""
 
-    E: jax.Array = eqx.field(converter=_leaf)
-    nu: jax.Array = eqx.field(converter=_leaf)
-    rho: jax.Array = eqx.field(converter=_leaf)
-    yield_stress: jax.Array = eqx.field(converter=_leaf)
-    tangent_modulus: jax.Array = eqx.field(converter=_leaf)
-    beta: jax.Array = eqx.field(converter=_leaf)
-    cowper_symonds_C: jax.Array = eqx.field(converter=_leaf)
-    cowper_symonds_P: jax.Array = eqx.field(converter=_leaf)
+    E: jax.Array  # Pa
+    nu: jax.Array  # -
+    rho: jax.Array  # kg/m^3
+    yield_stress: jax.Array  # Pa, initial
+    tangent_modulus: jax.Array  # Pa, after yield
+    beta: jax.Array  # -, hardening mix
+    cowper_symonds_C: jax.Array  # 1/s
+    cowper_symonds_P: jax.Array  # -
 
 
 class Imperfections(eqx.Module):
@@ -86,24 +77,24 @@ class Imperfections(eqx.Module):
     (rad), shape ``(n_modes,)``: ``A cos(n (theta - phase)) sin(m pi z / L)``, their wave
     numbers ``(n, m)`` being the discretisation's ``modes``."""
 
-    ovality: jax.Array = eqx.field(converter=_leaf)
-    eccentricity: jax.Array = eqx.field(converter=_leaf)
-    amplitudes: jax.Array = eqx.field(converter=_leaf)
-    phases: jax.Array = eqx.field(converter=_leaf)
+    ovality: jax.Array  # -, (a_max - a_min)/(a_max + a_min)
+    eccentricity: jax.Array  # -, of the wall thickness
+    amplitudes: jax.Array  # m, (n_modes,)
+    phases: jax.Array  # rad, (n_modes,)
 
 
 class Caps(eqx.Module):
     """The end caps: `mass` (kg) of each, lumped onto its end ring's axial motion."""
 
-    mass: jax.Array = eqx.field(converter=_leaf)
+    mass: jax.Array  # kg, each cap
 
 
 class Gas(eqx.Module):
     """The gas sealed inside the tube: initial `pressure` (Pa; 0 for none) and adiabatic
     exponent `gamma` (-)."""
 
-    pressure: jax.Array = eqx.field(converter=_leaf)
-    gamma: jax.Array = eqx.field(converter=_leaf)
+    pressure: jax.Array  # Pa, initial
+    gamma: jax.Array  # -, adiabatic exponent
 
 
 class Confinement(eqx.Module):
@@ -113,22 +104,22 @@ class Confinement(eqx.Module):
     `wall_E` (Pa), `wall_nu` (-) and `wall_rho` (kg/m^3), which act where the
     discretisation's ``confinement_wall`` is ``"elastic"``. Unused in the free field."""
 
-    inner_diameter: jax.Array = eqx.field(converter=_leaf)
-    length: jax.Array = eqx.field(converter=_leaf)
-    mid_height: jax.Array = eqx.field(converter=_leaf)
-    end_correction: jax.Array = eqx.field(converter=_leaf)
-    wall_thickness: jax.Array = eqx.field(converter=_leaf)
-    wall_E: jax.Array = eqx.field(converter=_leaf)
-    wall_nu: jax.Array = eqx.field(converter=_leaf)
-    wall_rho: jax.Array = eqx.field(converter=_leaf)
+    inner_diameter: jax.Array  # m
+    length: jax.Array  # m, base to open end
+    mid_height: jax.Array  # m, the tube's centre above the base
+    end_correction: jax.Array  # m, the open end's
+    wall_thickness: jax.Array  # m
+    wall_E: jax.Array  # Pa
+    wall_nu: jax.Array  # -
+    wall_rho: jax.Array  # kg/m^3
 
 
 class Loading(eqx.Module):
     """The trigger: the far-field pressure rises from the hold pressure by the fraction
     `trigger_overpressure` (-) over `trigger_time` (s)."""
 
-    trigger_overpressure: jax.Array = eqx.field(converter=_leaf)
-    trigger_time: jax.Array = eqx.field(converter=_leaf)
+    trigger_overpressure: jax.Array  # -, a fraction of the hold pressure
+    trigger_time: jax.Array  # s, the rise time
 
 
 class Params(eqx.Module):
@@ -150,7 +141,7 @@ class Params(eqx.Module):
     water: MieGruneisen
     confinement: Confinement
     loading: Loading
-    sensors: jax.Array = eqx.field(converter=_leaf)
+    sensors: jax.Array  # m, (n_sensors, 2): (r, z)
 
     def astype(self, dtype) -> Params:
         """The same parameters as JAX arrays of `dtype` (``"float32"`` or ``"float64"``,

@@ -32,6 +32,20 @@ def water_at(solver, p, rho=1000.0, u=None):
     return solver.model.prim_to_cons(q)
 
 
+# the coarse free-field set-up of the design-gradient tests (test_gradients.py)
+COARSE_FREE_FIELD = (
+    "grid.cell_size=0.0045",
+    "mesh.n_theta=16",
+    "mesh.n_z=9",
+    "setup.domain_radius=0.15",
+    "setup.domain_half_length=0.3",
+    "grid.ratio=1.08",
+    "loading.trigger_overpressure=0.05",
+    "coupling.shell_substeps=3",
+    "shell_contact.enabled=false",
+)
+
+
 def implosion_case(name="experiment", *sets):
     c = copy.deepcopy(resolve_case(KINDS["implosion"], name))
     apply_overrides(c, list(sets))

@@ -15,20 +15,9 @@ import pytest
 from jaximplode import Design, ImplosionDesign
 from jaximplode.errors import InputError
 
-from .helpers import implosion_case
+from .helpers import COARSE_FREE_FIELD, implosion_case
 
-# the coarse free-field set-up of test_gradients.py
-SETS = (
-    "grid.cell_size=0.0045",
-    "mesh.n_theta=16",
-    "mesh.n_z=9",
-    "setup.domain_radius=0.15",
-    "setup.domain_half_length=0.3",
-    "grid.ratio=1.08",
-    "loading.trigger_overpressure=0.05",
-    "coupling.shell_substeps=3",
-    "shell_contact.enabled=false",
-)
+SETS = COARSE_FREE_FIELD
 
 
 @pytest.mark.parametrize(

@@ -19,17 +19,9 @@ from jaximplode.cases import implosion_kind as IK
 from jaximplode.discretisation import Discretisation
 from jaximplode.params import Params
 
-from ..coupling.helpers import implosion_case
+from ..coupling.helpers import COARSE_FREE_FIELD, implosion_case
 
-FREE = (
-    "grid.cell_size=0.0045",
-    "mesh.n_theta=16",
-    "mesh.n_z=9",
-    "setup.domain_radius=0.15",
-    "setup.domain_half_length=0.3",
-    "grid.ratio=1.08",
-    "shell_contact.enabled=false",
-)
+FREE = COARSE_FREE_FIELD
 
 
 def _case(name, *sets):
@@ -189,5 +181,145 @@ def shell_jvps():
 def test_shell_leaf_jvp_matches_central_differences(shell_jvps, name):
     g, fd, f0 = shell_jvps[name]
     print(f"\n{name}: jvp {g:.6e}, central difference {fd:.6e}, f {f0:.4e}")
+    assert np.isfinite(g) and g != 0.0
+    assert abs(g - fd) <= 0.05 * abs(fd)
+
+
+# -- the parametric study's eight configurations as one batch ------------------------------
+CONFIGS = [f"{m}_{d}_{ld}" for m in ("Al", "Ti") for d in (150, 250) for ld in (2, 5)]
+COARSE = ("grid.cell_size=0.003", "mesh.n_theta=24", "mesh.n_z=9", "grid.ratio=1.1")
+
+
+def _batch_setup():
+    """The eight configurations' Params stacked, at one shared discretisation (Al_150_5's
+    counts on a coarse grid, no self-contact: a short run ends before the walls meet), the
+    shells at their reference positions and the water at 2 MPa."""
+    from jaximplode.shell.dynamics import PressureRamp, init_state
+
+    cases = [_case(n, *COARSE, "shell_contact.enabled=false") for n in CONFIGS]
+    disc = Discretisation.from_case(cases[3]).with_substeps(4)
+    ps = [Params.from_case(c).astype("float64") for c in cases]
+    batch = jax.tree.map(lambda *a: jnp.stack(a), *ps)
+    m0 = shell_model(ps[0], disc)
+    hist0 = init_state(m0, PressureRamp(0.0), dt=1e-7).hist
+    return ps, batch, disc, hist0
+
+
+def _short_run(disc, hist0, n_steps=12):
+    """12 coupled steps (a few microseconds) from the reference shell."""
+    from jaximplode.coupling.coupled import block
+
+    def run(p):
+        x0 = shell_model(p, disc).X
+        cs, st, sensors = coupled_solver(p, disc, x0, hist0, 2.0e6)
+        st, h = block(cs, sensors, jnp.asarray(1.0), n_steps)(st)
+        return h
+
+    return run
+
+
+def test_eight_configurations_batch_equals_separate_runs():
+    """The parametric study's eight configurations (two materials, two confinement
+    diameters, two L/D) at one discretisation as one ``jax.vmap``: the same histories as
+    eight separate runs to 1e-10 (float64). Each member takes its own stable steps (the
+    step is computed per member, from its own state), all the same number of them; a
+    member that reaches the end time holds (its later steps are no-ops)."""
+    ps, batch, disc, hist0 = _batch_setup()
+    run = _short_run(disc, hist0)
+    hb = eqx.filter_jit(jax.vmap(run))(batch)
+    one = eqx.filter_jit(run)
+    for i, p in enumerate(ps):
+        h = one(p)
+        for k in ("t", "sensors", "fluid_kinetic", "shell_strain"):
+            np.testing.assert_allclose(
+                np.asarray(hb[k][i]), np.asarray(h[k]), rtol=1e-10, atol=1e-300, err_msg=k
+            )
+    # the members differ: the first step (the fluid's CFL step) with the grid, that is with
+    # the confinement diameter and L/D; the shell's strain energy with all three
+    assert np.unique(np.asarray(hb["t"][:, 0])).size == 4
+    assert np.unique(np.asarray(hb["shell_strain"][:, -1])).size == len(CONFIGS)
+
+
+# -- coupled leaves: jvp of a short coupled run's sensor-pressure integral -----------------
+COUPLED_LEAVES = {
+    "tube.outer_diameter": lambda p: p.tube.outer_diameter,
+    "tube.thickness": lambda p: p.tube.thickness,
+    "tube.length": lambda p: p.tube.length,
+    "water.rho0": lambda p: p.water.rho0,
+    "water.C": lambda p: p.water.C,
+    "water.S1": lambda p: p.water.S1,
+    "water.S2": lambda p: p.water.S2,
+    "water.S3": lambda p: p.water.S3,
+    "water.gamma0": lambda p: p.water.gamma0,
+    "water.a": lambda p: p.water.a,
+    "confinement.inner_diameter": lambda p: p.confinement.inner_diameter,
+    "confinement.length": lambda p: p.confinement.length,
+    "confinement.mid_height": lambda p: p.confinement.mid_height,
+    "confinement.end_correction": lambda p: p.confinement.end_correction,
+    "confinement.wall_thickness": lambda p: p.confinement.wall_thickness,
+    "confinement.wall_E": lambda p: p.confinement.wall_E,
+    "confinement.wall_nu": lambda p: p.confinement.wall_nu,
+    "confinement.wall_rho": lambda p: p.confinement.wall_rho,
+    "loading.trigger_overpressure": lambda p: p.loading.trigger_overpressure,
+    "loading.trigger_time": lambda p: p.loading.trigger_time,
+    "sensors": lambda p: p.sensors,
+}
+
+
+def _coupled_setup():
+    """The experiment, coarse (4.5 mm cells, 16 x 9 shell, no self-contact), shortened to a
+    0.6 m confinement with an elastic wall, the tube at mid-height 0.25 m and a sensor on
+    the wall at z = 0.45 m, between the tube's top and the open end; triggered in 20 us."""
+    case = _case(
+        "experiment",
+        "grid.cell_size=0.0045",
+        "mesh.n_theta=16",
+        "mesh.n_z=9",
+        "setup.confinement_wall=elastic",
+        "setup.confinement_length=0.6",
+        "setup.mid_height=0.25",
+        "loading.trigger_time=2e-5",
+        "shell_contact.enabled=false",
+    )
+    case["sensors"] = {"s": [0.089, 0.45]}
+    IK.validate(case)
+    return Params.from_case(case).astype("float64"), Discretisation.from_case(case).with_substeps(4)
+
+
+def _sensor_integral(disc, hist0, n_steps=120):
+    """The sensor's pressure integrated over `n_steps` coupled steps (Pa s), from the
+    reference shell in water at rest at 2 MPa: the trigger's wave from the open end and the
+    tube's own response both reach the sensor within the run (about 0.18 ms)."""
+    from jaximplode.coupling.coupled import block
+
+    def f(p):
+        x0 = shell_model(p, disc).X
+        cs, st, sensors = coupled_solver(p, disc, x0, hist0, 2.0e6)
+        t0 = st.fluid.t
+        _, h = block(cs, sensors, jnp.asarray(1.0), n_steps)(st)
+        t = jnp.concatenate([t0[None], h["t"]])
+        return jnp.sum(h["sensors"][:, 0] * jnp.diff(t))
+
+    return f
+
+
+@pytest.fixture(scope="module")
+def coupled_jvps():
+    from jaximplode.shell.dynamics import PressureRamp, init_state
+
+    p, d = _coupled_setup()
+    hist0 = init_state(shell_model(p, d), PressureRamp(0.0), dt=1e-7).hist
+    return _jvps_and_differences(_sensor_integral(d, hist0), p, COUPLED_LEAVES)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(COUPLED_LEAVES))
+def test_coupled_leaf_jvp_matches_central_differences(coupled_jvps, name):
+    """Each leaf that acts on the coupled run but not on the shell alone (and the tube's
+    geometry, which acts on both): ``jax.jvp`` of the sensor integral within 5 % of central
+    differences. ``water.p_cut`` is left out: the cutoff acts only where the water
+    cavitates, which a run before the collapse never reaches (its derivative is 0)."""
+    g, fd, f0 = coupled_jvps[name]
+    print(f"\n{name}: jvp {g:.6e}, central difference {fd:.6e}, f {f0:.6e}")
     assert np.isfinite(g) and g != 0.0
     assert abs(g - fd) <= 0.05 * abs(fd)
