@@ -67,7 +67,7 @@ def get_kind(kind) -> CaseKind:
     if isinstance(kind, CaseKind):
         return kind
     _registry_loaded()
-    if kind not in KINDS:
+    if not isinstance(kind, str) or kind not in KINDS:
         raise InputError("kind", kind, f"one of {', '.join(sorted(KINDS)) or '(none registered)'}")
     return KINDS[kind]
 

@@ -146,7 +146,7 @@ def _mutate(data, name):
         else:
             parent.pop(key)
     elif cls == "unknown":
-        new = data.draw(st.sampled_from(["bogus", "cfll", "thickness_", "E "]), label="key")
+        new = data.draw(st.sampled_from(["bogus", "cfll", "thickness_", "E_"]), label="key")
         if isinstance(parent, dict):
             parent[new] = 1.0
             parts = (*parts[:-1], new)

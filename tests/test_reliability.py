@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from jaximplode import memory
+from jaximplode.cases.registry import CASES
 from jaximplode.cli import main
 from jaximplode.config import apply_overrides, load_case
 from jaximplode.errors import InputError
@@ -107,6 +108,8 @@ def test_show_damaged_or_foreign_hdf5_exits_2_never_a_traceback(tmp_path, capsys
         ("specimen", ["material.E=inf"], "material.E"),
         ("specimen", ["material.E=nan"], "material.E"),
         ("specimen", ["tube.thickness=0.03"], "tube.thickness"),
+        ("specimen", ["tube.length=1e300"], "tube.length"),
+        ("specimen", ["material.E=1e300"], "material.E"),
         ("sod", ["grid.cells=1e9"], "grid.cells"),
         ("sod", ["run.max_steps=-1"], "run.max_steps"),
         ("sod", ["initial.pressure=-1"], "initial.pressure"),
@@ -184,11 +187,11 @@ def test_guard_budget_default_and_override(monkeypatch, capsys, tmp_path):
     monkeypatch.setattr(memory, "available_memory", lambda: 4 * 2**30)
     assert memory.default_budget() == 4 * 2**30 - int(0.1 * 4 * 2**30)
     case = load_case("sod")
-    apply_overrides(case, ["grid.cells=5e6"])
+    apply_overrides(case, ["grid.cells=5e6", "run.snapshots=1"])
     est = memory.estimate(case, "float32")
     assert est.parts["state"] == memory.STEP_WORK_COPIES * 3 * 5_000_000 * 4
     with pytest.raises(InputError) as e:
-        memory.check(case, "float32")  # 2.2 GiB of state and 1 GiB of snapshots
+        memory.check(case, "float32")  # 2.2 GiB of state, 1.3 GiB of snapshots
     assert e.value.field == "grid.cells" and "memory budget of 3.6 GiB" in str(e.value)
     memory.check(case, "float32", budget=64 * 2**30)
     # a budget below the process itself names --max-memory
@@ -229,3 +232,19 @@ def test_estimate_bounds_the_measured_peak(tmp_path):
     assert rc == "0", out.stderr
     peak = int(peak)
     assert peak <= est <= 2 * peak, (peak, est)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_case_command_round_trips_every_builtin(name, tmp_path, capsys):
+    assert main(["case", name]) == 0
+    path = tmp_path / f"{name}.toml"
+    path.write_text(capsys.readouterr().out)
+    assert load_case(str(path)) == load_case(name)
+
+
+def test_kind_of_the_wrong_type_is_refused(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text("kind = [1, 2]\n")
+    with pytest.raises(InputError) as e:
+        load_case(str(path))
+    assert e.value.field == "kind"

@@ -218,7 +218,9 @@ def _check_counts(case, h):
     )
     number("coupling.shell_safety", cp["shell_safety"], 0.0, 1.0, accepted="in (0, 1]")
     number("shell_contact.stiffness", case["shell_contact"]["stiffness"], 0.0, accepted="> 0")
-    number("grid.refined_length", case["grid"]["refined_length"], 0.0, accepted="> 0 m")
+    refined = number("grid.refined_length", case["grid"]["refined_length"], 0.0, accepted="> 0 m")
+    if refined < h:
+        raise InputError("grid.refined_length", refined, f">= the cell size, {h:.4g} m")
     st = case["setup"]
     number("setup.confinement_length", st["confinement_length"], 0.0, accepted="> 0 m")
     if st["kind"] == "semi-confined":

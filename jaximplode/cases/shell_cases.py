@@ -133,6 +133,14 @@ def _check_positive(case, path):
     number(path, _get(case, path), 0, accepted="a finite number > 0 (m)")
 
 
+# Aspect ratios the closed forms and the predictor's float64 arithmetic hold for: far
+# outside them (a wall of 1e-300 radii, a tube of 1e300 radii) the buckling formulas
+# overflow, and no metal tube comes near them.
+MAX_RADIUS_OVER_THICKNESS = 1.0e4
+LENGTH_OVER_RADIUS = (1.0e-3, 1.0e5)
+# Material numbers (Pa, kg/m^3): bounds above anything metallic (diamond: E = 1.2e12 Pa).
+MATERIAL_MAX = {"E": 1.0e13, "rho": 1.0e5, "yield_stress": 1.0e11}
+
 # Solver numbers: (path, lower bound, upper bound, accepted) with lo < v <= hi.
 _SOLVER_BOUNDS = (
     ("fast_periods", 0.0, None, "> 0 (lowest-mode periods)"),
@@ -157,6 +165,20 @@ def validate(case: dict) -> None:
             case["tube"]["thickness"],
             f"< outer_diameter / 2 = {D / 2:.6g} m (tube.outer_diameter = {D:.6g} m)",
         )
+    if not R / t <= MAX_RADIUS_OVER_THICKNESS:
+        raise InputError(
+            "tube.thickness",
+            case["tube"]["thickness"],
+            f">= {R / MAX_RADIUS_OVER_THICKNESS:.3g} m: a radius over thickness of at most "
+            f"{MAX_RADIUS_OVER_THICKNESS:g} (R/t = {R / t:.3g})",
+        )
+    lo, hi = LENGTH_OVER_RADIUS
+    if not lo <= L / R <= hi:
+        raise InputError(
+            "tube.length",
+            case["tube"]["length"],
+            f"{lo * R:.3g} to {hi * R:.3g} m: a length of {lo:g} to {hi:g} radii",
+        )
     if not isinstance(case["material"].get("name", "Al6061-T6"), str):
         raise InputError("material.name", case["material"]["name"], "a material name")
     if t / R > 0.1:
@@ -167,6 +189,9 @@ def validate(case: dict) -> None:
             stacklevel=2,
         )
     mat = resolved_material(case)
+    for key, top in MATERIAL_MAX.items():
+        if mat[key] > top:
+            raise InputError(f"material.{key}", mat[key], f"at most {top:g}")
     if not (mat["E"] > 0):
         raise InputError("material.E", mat["E"], "> 0 Pa")
     if not (-1.0 < mat["nu"] < 0.5):
