@@ -47,6 +47,17 @@ from .fluid.solver import ForwardEuler as ForwardEuler
 from .grid import Grid as Grid
 from .grid import progressive_nodes as progressive_nodes
 from .grid import uniform_nodes as uniform_nodes
+from .integrate import AbstractSystem as AbstractSystem
+from .integrate import CheckpointAdjoint as CheckpointAdjoint
+from .integrate import CoupledPolarSystem as CoupledPolarSystem
+from .integrate import CoupledSystem as CoupledSystem
+from .integrate import DirectAdjoint as DirectAdjoint
+from .integrate import FluidSystem as FluidSystem
+from .integrate import ForwardAdjoint as ForwardAdjoint
+from .integrate import SaveAt as SaveAt
+from .integrate import ShellSystem as ShellSystem
+from .integrate import Solution as Solution
+from .integrate import drive as drive
 from .params import Caps as Caps
 from .params import Confinement as Confinement
 from .params import Gas as Gas
@@ -55,7 +66,10 @@ from .params import Loading as Loading
 from .params import Material as Material
 from .params import Params as Params
 from .params import Tube as Tube
-from .simulate import Solution as Solution
 from .simulate import advance as advance
 from .simulate import run_host as run_host
-from .simulate import simulate as simulate
+
+# isort: split
+# bound after the submodule `.simulate` (the fluid's runners) is imported, which would
+# otherwise rebind the name `simulate` to that module
+from .integrate import simulate as simulate

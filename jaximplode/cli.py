@@ -5,8 +5,8 @@
 
 Exit status: 0 done (also when the shell did not collapse); 2 invalid input (a bad case, a
 folder or file that cannot be read or written, a run that would not fit the memory budget);
-3 the run went unphysical (results up to then saved); 130 interrupted (results up to then
-saved).
+3 the run went unphysical or stopped short of its end time (step limit, stalled time step;
+results up to then saved); 130 interrupted (results up to then saved).
 """
 
 from __future__ import annotations
@@ -212,9 +212,11 @@ def _cmd_run(args) -> int:
     wall = time.perf_counter() - t0
 
     written = _save(outdir, out, case_toml, args.dtype, device, wall)
-    if out.status == "unphysical":
+    # a run stopped short of its end time by a step limit or a time step that no longer
+    # advances exits as an unphysical one does, its status and diagnosis saying why
+    if out.status in ("unphysical", "max-steps", "stalled"):
         print(
-            f"unphysical: {out.diagnosis or 'no diagnosis given'} "
+            f"{out.status}: {out.diagnosis or 'no diagnosis given'} "
             f"(results up to then saved in {outdir})",
             file=sys.stderr,
         )

@@ -28,7 +28,8 @@ class RunOutput:
 
     **Fields:**
 
-    - `status`: ``"done"``, ``"unphysical"``, ``"interrupted"`` or ``"no-collapse"``.
+    - `status`: ``"done"``, ``"unphysical"``, ``"max-steps"``, ``"stalled"`` (a time step
+      that no longer advances the time), ``"interrupted"`` or ``"no-collapse"``.
     - `time`: sample times of the histories, shape ``(nt,)`` (s).
     - `sensors`: ``name -> (position (m) as a tuple, pressure history (nt,) in Pa)``.
     - `energy`: ``name -> history (nt,)`` in J (``fluid_kinetic``, ``shell_strain``, ...).

@@ -10,6 +10,8 @@ CFL_VIOLATION = 4
 TIME_STEP_COLLAPSE = 5
 MAX_STEPS = 6
 SHELL_INVALID = 7
+STALLED = 8
+INTERRUPTED = 9
 
 MESSAGES = {
     OK: "ok",
@@ -20,4 +22,8 @@ MESSAGES = {
     TIME_STEP_COLLAPSE: "time step collapsed below dt_min",
     MAX_STEPS: "max_steps reached before t1",
     SHELL_INVALID: "non-finite shell node positions (NaN or Inf)",
+    # a step short of its end time that did not advance the time: a zero or non-finite
+    # stable step (e.g. a NaN sound speed in a state whose conserved values are finite)
+    STALLED: "the time step no longer advances the time before t1",
+    INTERRUPTED: "interrupted (Ctrl-C) before t1",
 }

@@ -1,16 +1,14 @@
-"""The scanned fluid simulation: in-loop saving, checkpointing and result codes.
+"""The fluid's runners in their original call forms, over :mod:`jaximplode.integrate`.
 
 ``simulate`` is one jitted call (for gradients and vmap): an outer ``lax.scan`` over save
-blocks and an inner ``lax.scan`` over steps; each step emits only reductions (sensor
-pressures, energies, totals), each block one field snapshot, so full fields are never stacked
-for every step. With ``checkpoint=True`` the inner block is rematerialised in reverse mode
-(``jax.checkpoint``), so reverse-mode memory grows with the number of blocks plus the block
-length, not with their product (the two-level scheme of Griewank & Walther, *Evaluating
-Derivatives*, 2008, with √n blocks being optimal).
+blocks, each block a :func:`jaximplode.integrate.simulate` of `save_every` steps saving
+the reductions of every step, and one field snapshot per block. With ``checkpoint=True``
+the block is rematerialised in reverse mode (``jax.checkpoint``), so reverse-mode memory
+grows with the number of blocks plus the block length, not with their product (Griewank &
+Walther, *Evaluating Derivatives*, 2008).
 
-``advance`` is the host-loop building block: a jitted block of steps that stops exactly at a
-target time; the host driver (:func:`run_host`) checks result codes between blocks, shows
-progress and saves what was computed if a run fails or is interrupted.
+``advance`` is a jitted block of steps that stops exactly at a target time; ``run_host``
+the host loop (:func:`jaximplode.integrate.drive`) with the fluid's result codes.
 """
 
 from __future__ import annotations
@@ -22,8 +20,10 @@ import numpy as np
 
 from . import results as R
 from .errors import UnphysicalError
-from .fluid.diagnostics import Sensors, reductions
+from .fluid.diagnostics import Sensors
 from .fluid.solver import FluidSolver, FluidState
+from .integrate import DirectAdjoint, FluidSystem, SaveAt, drive
+from .integrate import simulate as _integrate
 
 
 class Solution(eqx.Module):
@@ -39,18 +39,11 @@ class Solution(eqx.Module):
     snapshots: jax.Array | None
 
 
-def _block(solver, sensors, t1, save_every):
-    def body(st, _):
-        new = solver.step(st, t1)
-        out = reductions(solver, new.U, sensors)
-        out["t"] = new.t
-        out["valid"] = new.step > st.step
-        return new, out
-
-    def run(st):
-        return jax.lax.scan(body, st, None, length=save_every)
-
-    return run
+def _steps(system, state, t1, n_steps):
+    sol = _integrate(
+        system, state, t1=t1, saveat=SaveAt(steps=1), adjoint=DirectAdjoint(), max_steps=n_steps
+    )
+    return sol.state, {**sol.history, "t": sol.history_t, "valid": sol.history_valid}
 
 
 def simulate(
@@ -70,8 +63,11 @@ def simulate(
     `n_blocks` and `save_every` (static), `sensors`, `save_fields`, `checkpoint`.
     Differentiable (reverse and forward mode) and vmappable.
     """
-    sensors = sensors if sensors is not None else Sensors(jnp.zeros((0, solver.grid.ndim)))
-    block = _block(solver, sensors, t1, save_every)
+    system = FluidSystem(solver, sensors)
+
+    def block(st):
+        return _steps(system, st, t1, save_every)
+
     if checkpoint:
         block = jax.checkpoint(block)
 
@@ -87,8 +83,9 @@ def simulate(
 
 @eqx.filter_jit
 def advance(solver: FluidSolver, state: FluidState, t_stop, sensors: Sensors, n_steps: int):
-    """`n_steps` steps towards `t_stop` (s); steps after reaching it are no-ops."""
-    return _block(solver, sensors, t_stop, n_steps)(state)
+    """`n_steps` steps towards `t_stop` (s); steps after reaching it are no-ops. Returns
+    ``(state, history)``, the history per step with ``"t"`` and ``"valid"``."""
+    return _steps(FluidSystem(solver, sensors), state, t_stop, n_steps)
 
 
 def diagnose(solver: FluidSolver, state: FluidState) -> str:
@@ -96,20 +93,41 @@ def diagnose(solver: FluidSolver, state: FluidState) -> str:
     code = int(state.result)
     if code == R.OK:
         return "ok"
-    shape = solver.grid.shape
+    if code == R.STALLED:
+        return diagnose_stall(solver, state)
     cell = int(state.fail_cell)
-    where = ""
-    if cell >= 0:
-        idx = np.unravel_index(cell, shape)
-        pos = [float(np.asarray(solver.grid.centres(a))[i]) for a, i in enumerate(idx)]
-        names = solver.grid.axis_names
-        where = f" in cell {tuple(int(i) for i in idx)} at " + ", ".join(
-            f"{n} = {p:.6g} m" for n, p in zip(names, pos, strict=True)
-        )
+    where = _where(solver, cell) if cell >= 0 else ""
     return (
         f"{R.MESSAGES[code]}{where}, at step {int(state.fail_step)}, "
         f"t = {float(state.fail_time):.6g} s"
     )
+
+
+def _where(solver, cell):
+    shape = solver.grid.shape
+    idx = np.unravel_index(cell, shape)
+    pos = [float(np.asarray(solver.grid.centres(a))[i]) for a, i in enumerate(idx)]
+    names = solver.grid.axis_names
+    return f" in cell {tuple(int(i) for i in idx)} at " + ", ".join(
+        f"{n} = {p:.6g} m" for n, p in zip(names, pos, strict=True)
+    )
+
+
+def diagnose_stall(solver: FluidSolver, state: FluidState) -> str:
+    """Why the time step of `state` does not advance the time: the step (s), and the first
+    cell whose signal rate (and pressure) is not finite, if any."""
+    dt = float(solver.time_step(state.U))
+    rate = np.asarray(solver.signal_rates(state.U)).reshape(-1)
+    p = np.asarray(solver.model.cons_to_prim(state.U)[solver.model.i_E]).reshape(-1)
+    bad = np.nonzero(~np.isfinite(rate) | (rate <= 0))[0]
+    msg = f"{R.MESSAGES[R.STALLED]}: time step {dt:.6g} s at t = {float(state.t):.6g} s"
+    if bad.size:
+        c = int(bad[0])
+        msg += (
+            f"; the signal rate is {rate[c]:.6g} 1/s and the pressure {p[c]:.6g} Pa"
+            f"{_where(solver, c)} ({bad.size} such cells), though the conserved state is finite"
+        )
+    return msg + f", after {int(state.step)} steps"
 
 
 def run_host(
@@ -124,62 +142,36 @@ def run_host(
     progress: bool = False,
     throw: bool = False,
 ):
-    """Host loop over jitted blocks. Returns ``(state, history (numpy, valid steps only),
-    snapshots list of (t, prim numpy))``; stops at `t1`, at a failure or at `max_steps`.
+    """Host loop over jitted blocks (:func:`jaximplode.integrate.drive`). Returns ``(state,
+    history (numpy, valid steps only), snapshots list of (t, prim numpy))``; stops at `t1`,
+    at a failure, at `max_steps` (the state's result then ``MAX_STEPS``) or where the time
+    step stops advancing the time (``STALLED``).
 
     A ``KeyboardInterrupt`` is re-raised with ``args = (partial results,)``.
     """
-    targets = sorted(float(t) for t in snapshot_times if 0 < float(t) <= t1)
-    if not targets or targets[-1] < t1:
-        targets.append(float(t1))
-    hist_chunks = []
-    snaps = [(float(state0.t), np.asarray(solver.model.cons_to_prim(state0.U)))]
-    state = state0
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=100.0,
-            unit="%",
-            desc="fluid",
-            leave=False,
-            bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
-        )
     try:
-        for tgt in targets:
-            while float(state.t) < tgt * (1 - 1e-12) and int(state.result) == R.OK:
-                if int(state.step) >= max_steps:
-                    state = eqx.tree_at(lambda s: s.result, state, jnp.asarray(R.MAX_STEPS))
-                    break
-                t_before = float(state.t)
-                state, h = advance(
-                    solver, state, jnp.asarray(tgt, state.t.dtype), sensors, block_steps
-                )
-                hist_chunks.append(jax.tree_util.tree_map(np.asarray, h))
-                if bar is not None:
-                    bar.update(100.0 * (float(state.t) - t_before) / float(t1))
-                if float(state.t) == t_before and int(state.result) == R.OK:
-                    break
-            if int(state.result) != R.OK:
-                # The frozen state is the last good one: save it as the final snapshot.
-                snaps.append((float(state.t), np.asarray(solver.model.cons_to_prim(state.U))))
-                break
-            snaps.append((float(state.t), np.asarray(solver.model.cons_to_prim(state.U))))
+        res = drive(
+            FluidSystem(solver, sensors),
+            state0,
+            t1=t1,
+            ts=snapshot_times,
+            block_steps=block_steps,
+            max_steps=max_steps,
+            progress=progress,
+            desc="fluid",
+        )
     except KeyboardInterrupt as exc:
-        raise KeyboardInterrupt((state, _cat(hist_chunks), snaps)) from exc
-    finally:
-        if bar is not None:
-            bar.close()
-    hist = _cat(hist_chunks)
+        res = exc.args[0]
+        raise KeyboardInterrupt((res.state, _steps_only(res.history), res.snapshots)) from exc
+    state = res.state
+    if res.result != R.OK and int(state.result) == R.OK:
+        state = eqx.tree_at(lambda s: s.result, state, jnp.asarray(res.result, jnp.int32))
+    hist = _steps_only(res.history)
     if throw and int(state.result) != R.OK:
-        raise UnphysicalError(diagnose(solver, state), partial=(state, hist, snaps))
-    return state, hist, snaps
+        raise UnphysicalError(diagnose(solver, state), partial=(state, hist, res.snapshots))
+    return state, hist, res.snapshots
 
 
-def _cat(chunks):
-    if not chunks:
-        return {}
-    hist = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
-    keep = hist.pop("valid")
-    return {k: v[keep] for k, v in hist.items()}
+def _steps_only(history):
+    """The driver's history without its initial record (the steps' records)."""
+    return {k: v[1:] for k, v in history.items()}

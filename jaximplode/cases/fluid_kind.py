@@ -631,33 +631,41 @@ def initial_state(model, grid, background, regions, alpha_min):
 
 # -- running ------------------------------------------------------------------------------
 def run(case, *, dtype="float32", progress=False) -> RunOutput:
-    from ..simulate import diagnose, run_host
+    """Run a fluid case with the host driver (:func:`jaximplode.integrate.drive`). The
+    status says why a run stopped short of ``run.t_end``: ``unphysical``, ``max-steps``,
+    ``stalled`` (a time step that no longer advances the time) or ``interrupted``."""
+    from ..integrate import FluidSystem, drive
+    from ..simulate import diagnose, diagnose_stall
 
     solver, U0, sensors, opts = build(case, dtype)
     state0 = solver.init(U0)
     t_end = opts["t_end"]
     snaps = [t_end * (i + 1) / opts["snapshots"] for i in range(opts["snapshots"])]
-    status = "done"
     try:
-        state, hist, snapshots = run_host(
-            solver,
+        res = drive(
+            FluidSystem(solver, sensors),
             state0,
             t1=t_end,
-            sensors=sensors,
-            snapshot_times=snaps,
+            ts=snaps,
             block_steps=opts["block_steps"],
             max_steps=opts["max_steps"],
             progress=progress,
+            desc="fluid",
         )
     except KeyboardInterrupt as exc:
-        state, hist, snapshots = exc.args[0]
-        out = to_output(solver, sensors, state0, hist, snapshots, "interrupted", None)
+        res = exc.args[0]
+        hist = {k: v[1:] for k, v in res.history.items()}
+        out = to_output(solver, sensors, state0, hist, res.snapshots, "interrupted", None)
         raise KeyboardInterrupt(out) from None
     diagnosis = None
-    if int(state.result) != R.OK:
-        status = "unphysical"
-        diagnosis = diagnose(solver, state)
-    return to_output(solver, sensors, state0, hist, snapshots, status, diagnosis)
+    if res.result == R.STALLED:
+        diagnosis = diagnose_stall(solver, res.state)
+    elif int(res.state.result) != R.OK:
+        diagnosis = diagnose(solver, res.state)
+    elif res.result != R.OK:
+        diagnosis = res.message
+    hist = {k: v[1:] for k, v in res.history.items()}  # to_output adds the initial record
+    return to_output(solver, sensors, state0, hist, res.snapshots, res.status, diagnosis)
 
 
 def to_output(solver, sensors, state0, hist, snapshots, status, diagnosis) -> RunOutput:

@@ -618,66 +618,38 @@ def _host(tree):
 
 
 def run_coupled(cs, state, sensors, *, t_end, snapshots, block_steps, max_steps, progress=False):
-    """Host loop over jitted blocks of coupled steps: stops at `t_end` (s), at a failure or at
-    `max_steps`; snapshots (fluid primitives, shell nodes) at `snapshots` times. Returns
-    ``(state, history dict (valid steps), snapshots list of (t, prim, x))``; a
+    """Host loop over jitted blocks of coupled steps (:func:`jaximplode.integrate.drive`):
+    stops at `t_end` (s), at a failure, at `max_steps` or where the time step stops
+    advancing the time (the fluid state's result then ``MAX_STEPS`` or ``STALLED``);
+    snapshots (fluid primitives, shell nodes) at `snapshots` times. Returns ``(state,
+    history dict (the start and the valid steps), snapshots list of (t, prim, x))``; a
     ``KeyboardInterrupt`` carries the partial results in ``args[0]``."""
     import equinox as eqx
 
-    from ..coupling.coupled import advance
+    from ..coupling.coupled_polar import PolarCoupledSolver
+    from ..integrate import CoupledPolarSystem, CoupledSystem, drive
 
-    m = cs.fluid.model
-    targets = sorted(float(t) for t in snapshots if 0 < float(t) <= t_end)
-    if not targets or targets[-1] < t_end:
-        targets.append(float(t_end))
-    r0 = _host(cs.reductions(state, sensors))
-    chunks = [{k: np.asarray(v)[None] for k, v in r0.items()} | {"valid": np.ones(1, bool)}]
-    snaps = [
-        (float(state.fluid.t), np.asarray(m.cons_to_prim(state.fluid.U)), np.asarray(state.shell.x))
-    ]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=100.0,
-            unit="%",
-            desc="implosion",
-            leave=False,
-            bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
-        )
+    mode = CoupledPolarSystem if isinstance(cs, PolarCoupledSolver) else CoupledSystem
+    flat = lambda snaps: [(t, q, x) for t, (q, x) in snaps]
     try:
-        for tgt in targets:
-            while float(state.fluid.t) < tgt * (1 - 1e-12) and int(state.fluid.result) == RC.OK:
-                if int(state.fluid.step) >= max_steps:
-                    state = eqx.tree_at(
-                        lambda s: s.fluid.result, state, jnp.asarray(RC.MAX_STEPS, jnp.int32)
-                    )
-                    break
-                tb = float(state.fluid.t)
-                state, h = advance(
-                    cs, state, jnp.asarray(tgt, state.fluid.t.dtype), sensors, block_steps
-                )
-                chunks.append(_host(h))
-                if bar is not None:
-                    bar.update(100.0 * (float(state.fluid.t) - tb) / t_end)
-                if float(state.fluid.t) == tb:
-                    break
-            snaps.append(
-                (
-                    float(state.fluid.t),
-                    np.asarray(m.cons_to_prim(state.fluid.U)),
-                    np.asarray(state.shell.x),
-                )
-            )
-            if int(state.fluid.result) != RC.OK:
-                break
+        res = drive(
+            mode(cs, sensors),
+            state,
+            t1=t_end,
+            ts=snapshots,
+            block_steps=block_steps,
+            max_steps=max_steps,
+            progress=progress,
+            desc="implosion",
+        )
     except KeyboardInterrupt as exc:
-        raise KeyboardInterrupt((state, _cat(chunks), snaps)) from exc
-    finally:
-        if bar is not None:
-            bar.close()
-    return state, _cat(chunks), snaps
+        res = exc.args[0]
+        raise KeyboardInterrupt((res.state, res.history, flat(res.snapshots))) from exc
+    state = res.state
+    if res.result != RC.OK and int(state.fluid.result) == RC.OK:
+        code = jnp.asarray(res.result, jnp.int32)
+        state = eqx.tree_at(lambda s: s.fluid.result, state, code)
+    return state, res.history, flat(res.snapshots)
 
 
 def _snap(m, state):

@@ -35,6 +35,7 @@ __all__ = [
     "ShellState",
     "init_state",
     "step",
+    "record",
     "simulate",
     "kinetic_energy",
 ]
@@ -229,7 +230,9 @@ def kinetic_energy(model: ShellModel, v):
     return 0.5 * jnp.sum(model.mass[..., None] * v**2)
 
 
-def _record(model, s: ShellState):
+def record(model, s: ShellState):
+    """The histories' entries of `s`: ``t, p, V, U, Wp, K, Ec, Wext, Wd`` and the
+    mid-length section's ``r_min, r_max`` (m)."""
     xs = model.cross_section(s.x)
     r = jnp.sqrt(xs[:, 0] ** 2 + xs[:, 1] ** 2)
     return dict(
@@ -269,7 +272,7 @@ def simulate(
 
     def block(s, _):
         s, _ = jax.lax.scan(inner, s, None, length=save_every)
-        return s, _record(model, s)
+        return s, record(model, s)
 
     if checkpoint:
         block = jax.checkpoint(block)

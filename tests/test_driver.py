@@ -1,0 +1,105 @@
+"""The host driver ``jaximplode.integrate.drive``: a run that stops before its end time is
+never ``done``.
+
+The default ``bubble-collapse`` run (float32) stopped at t = 10 us of 110 us and was
+reported done: in the bubble's interface cell the air's partial density had been clipped
+to exactly 0 at a volume fraction of 0.3 %, so the ideal gas's ``xi = rho / (Gamma rho)``
+was 0/0, the pressure and the sound speed NaN and the CFL step NaN, while the conserved
+state stayed finite (the step's checks look at that). A NaN step is not ``> 0``, so each
+step was a no-op that set no failure code, and the host loop took "no progress" for the
+end of a block and the run for done. Here the same state is made by hand in a small tube
+(fast); the full run is the slow test at the end.
+"""
+
+import warnings
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaximplode import results as R
+from jaximplode.integrate import FluidSystem, drive
+from jaximplode.integrate import driver as D
+from jaximplode.simulate import diagnose, run_host
+
+from .test_integrate import tube
+
+BLOCK = 5
+
+
+def _system(stall=False):
+    solver, st0, sens = tube(simple=True)
+    if stall:
+        # the air's partial density 0 where its volume fraction is 0.3: pressure NaN
+        U = st0.U.at[1, 30].set(0.0).at[4, 30].set(0.7)
+        st0 = solver.init(U)
+    return FluidSystem(solver, sens), st0
+
+
+def test_a_stalled_time_step_is_its_own_status_with_a_diagnosis():
+    system, st0 = _system(stall=True)
+    res = drive(system, st0, t1=1e-4, block_steps=BLOCK)
+    assert res.status == "stalled" and res.result == R.STALLED
+    assert float(res.state.t) == 0.0 and res.n_steps == 0
+    assert res.history["t"].shape == (1,)  # the start only
+    assert "no longer advances" in res.message
+    # the fluid's host loop writes the code into the state, and diagnose names the cell
+    state, hist, snaps = run_host(system.solver, st0, t1=1e-4, sensors=system.sensors)
+    assert int(state.result) == R.STALLED
+    msg = diagnose(system.solver, state)
+    print("\n" + msg)
+    assert "cell (30,)" in msg and "nan" in msg
+
+
+def test_step_limit_done_snapshots_and_a_clean_progress_bar(capsys):
+    system, st0 = _system()
+    res = drive(system, st0, t1=1.0, block_steps=BLOCK, max_steps=2 * BLOCK)
+    assert res.status == "max-steps" and res.result == R.MAX_STEPS
+    assert res.n_steps == 2 * BLOCK and res.history["t"].shape == (1 + 2 * BLOCK,)
+    capsys.readouterr()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # tqdm's clamping warning, for one
+        res = drive(system, st0, t1=1e-4, ts=(3e-5, 6e-5, 2.0), block_steps=BLOCK, progress=True)
+    err = capsys.readouterr().err
+    assert res.status == "done" and res.result == R.OK and res.message == "ok"
+    assert float(res.state.t) == 1e-4
+    assert [t for t, _ in res.snapshots] == [0.0, 3e-5, 6e-5, 1e-4]
+    t = res.history["t"]
+    assert t[0] == 0.0 and t[-1] == 1e-4 and np.all(np.diff(t) > 0)
+    assert 3e-5 in t and 6e-5 in t  # the steps land on the snapshot times
+    assert "run:" in err and "-00:" not in err  # the bar was shown, never past its end
+
+
+def test_ctrl_c_carries_the_partial_results(monkeypatch):
+    system, st0 = _system()
+    calls = []
+    block = D._block
+
+    def interrupted(*args):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return block(*args)
+
+    monkeypatch.setattr(D, "_block", interrupted)
+    with pytest.raises(KeyboardInterrupt) as e:
+        drive(system, st0, t1=1.0, block_steps=BLOCK)
+    res = e.value.args[0]
+    assert res.status == "interrupted" and res.result == R.INTERRUPTED
+    assert res.n_steps == BLOCK and res.history["t"].shape == (1 + BLOCK,)
+    assert float(res.state.t) == float(res.history["t"][-1]) > 0
+
+
+@pytest.mark.slow  # about 70 s: 5568 steps of the default case
+def test_default_bubble_collapse_run_is_not_reported_done():
+    from jaximplode.cases.fluid_kind import run
+    from jaximplode.config import load_case
+
+    out = run(load_case("bubble-collapse"), dtype="float32")
+    print(f"\n{out.status}: {out.diagnosis}")
+    # measured: stalled at t = 1.0005e-05 s after 5568 steps, cell (100,) at r = 1.005 mm
+    if out.summary["final_time"] < 110e-6 * (1 - 1e-6):
+        assert out.status == "stalled" and "cell" in out.diagnosis
+    else:
+        assert out.status == "done"
+    assert jnp.isfinite(out.summary["final_time"])
