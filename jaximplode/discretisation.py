@@ -71,10 +71,19 @@ class Discretisation:
 
     @classmethod
     def from_case(cls, case: dict, dtype: str | None = None) -> Discretisation:
-        """The discretisation of a validated ``implosion`` case dict (host side)."""
+        """The discretisation of a validated ``implosion`` case dict, or of a ``shell`` case
+        (its missing fluid sections taking the ``implosion`` kind's defaults; its shell's
+        self-contact is ``solver.contact``). Host side."""
         from .cases import implosion_kind as IK
         from .cases import shell_cases as SC
         from .shell.model import _exclusion, _exclusion_z
+
+        if case.get("kind") == "shell":
+            full = {k: case.get(k, v) for k, v in IK.IMPLOSION_DEFAULTS.items()}
+            full["shell_contact"] = dict(
+                IK.IMPLOSION_DEFAULTS["shell_contact"], enabled=bool(case["solver"]["contact"])
+            )
+            case = full
 
         st, g, num, cp = case["setup"], case["grid"], case["numerics"], case["coupling"]
         R, t, L, Ro = IK._shell_geometry(case)

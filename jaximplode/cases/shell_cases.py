@@ -305,68 +305,31 @@ def build_model(
     contact_stiffness=1.0,
     contact_rows=False,
 ):
-    """The :class:`~jaximplode.shell.ShellModel` of a validated case.
+    """The :class:`~jaximplode.shell.ShellModel` of a validated case, through
+    :class:`~jaximplode.params.Params` and :func:`jaximplode.builders.shell_model`.
 
     `thickness` (m), `E` (Pa) and `ovality` (-) may be given as (traced) arrays instead of
     the case's numbers, for design gradients: the outer diameter stays the case's, so the
     mid-surface radius follows the thickness; the tangent modulus stays the case's value.
-    Static choices (the contact exclusion) are taken from the case's concrete numbers, so a
-    traced build is the same program as a concrete one."""
+    `contact` (default the case's ``solver.contact``), `contact_stiffness` and
+    `contact_rows` set the self-contact. Static choices (the contact exclusion) are taken
+    from the case's concrete numbers, so a traced build is the same program as a concrete
+    one."""
     import dataclasses
 
-    import jax.numpy as jnp
+    from jaximplode.builders import shell_model
+    from jaximplode.cases.implosion_kind import with_design
+    from jaximplode.discretisation import Discretisation
+    from jaximplode.params import Params
 
-    from jaximplode.shell.material import J2PlaneStress
-    from jaximplode.shell.model import _exclusion, _exclusion_z, make_cylinder
-
-    R, t, L = _geometry(case)
-    D = float(case["tube"]["outer_diameter"])
-    mat = resolved_material(case)
-    dtype = jnp.float64 if case["solver"]["dtype"] == "float64" else jnp.float32
-    rate = mat["cowper_symonds_C"] > 0
-    material = J2PlaneStress(
-        mat["E"] if E is None else E,
-        mat["nu"],
-        mat["rho"],
-        mat["yield_stress"],
-        mat["tangent_modulus"],
-        mat["beta"],
-        mat["cowper_symonds_C"] if rate else 1.0,
-        mat["cowper_symonds_P"] if rate else 1.0,
-        rate_dependent=rate,
-        elastic=mat["elastic"],
-        dtype=dtype,
+    params = with_design(Params.from_case(case), thickness=thickness, E=E, ovality=ovality)
+    disc = dataclasses.replace(
+        Discretisation.from_case(case),
+        contact=bool(case["solver"]["contact"]) if contact is None else bool(contact),
+        contact_stiffness=float(contact_stiffness),
+        contact_rows=bool(contact_rows),
     )
-    imp = case["imperfections"]
-    contact = bool(case["solver"]["contact"]) if contact is None else contact
-    tt = t if thickness is None else thickness
-    model = make_cylinder(
-        (D - tt) / 2.0,
-        L,
-        tt,
-        material,
-        case["mesh"]["n_theta"],
-        case["mesh"]["n_z"],
-        ovality=imp["ovality"] if ovality is None else ovality,
-        eccentricity=imp["eccentricity"],
-        modes=_modes(case),
-        end_axial=case["ends"]["condition"],
-        end_rotation=case["ends"].get("rotation", "pinned"),
-        contact=contact,
-        gas_pressure=case["load"]["internal_pressure"],
-        gas_gamma=case["load"]["gas_gamma"],
-        cap_mass=case["ends"].get("cap_mass", 0.0),
-        n_zeta=case["mesh"].get("n_zeta", 5),
-        contact_stiffness=contact_stiffness,
-        dtype=dtype,
-        contact_rows=contact_rows,
-    )
-    tmax = t * (1 + imp["eccentricity"])
-    return dataclasses.replace(
-        model,
-        contact_exclude=_exclusion(tmax, R, model.n_theta),
-        contact_exclude_z=_exclusion_z(tmax, L / (model.n_z - 1)),
-    )
+    return shell_model(params, disc)
 
 
 def collapse(case: dict) -> dict:
