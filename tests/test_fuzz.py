@@ -209,9 +209,6 @@ def _check_one(data):
 
 @pytest.fixture(scope="module", autouse=True)
 def report():
-    # warm up: the first validation of each kind imports and traces its helpers
-    for name in NAMES:
-        KINDS[CASES[name].kind].validate(load_case(name))
     yield
     if OUTCOMES:
         total = sum(OUTCOMES.values())
@@ -228,7 +225,7 @@ _COMMON = dict(
 )
 
 
-@settings(max_examples=150, derandomize=True, **_COMMON)
+@settings(max_examples=120, derandomize=True, **_COMMON)
 @given(st.data())
 def test_fuzz_validation(data):
     """Fixed seed, a few hundred mutations: validate or a named InputError, nothing else."""

@@ -120,6 +120,8 @@ def test_show_damaged_or_foreign_hdf5_exits_2_never_a_traceback(tmp_path, capsys
         ("experiment", ["grid.refined_length=-0.1"], "grid.refined_length"),
         ("experiment", ["setup.confinement_length=inf"], "setup.confinement_length"),
         ("experiment", ["sensors.s=[0.05, 1e9]"], "sensors.s"),
+        ("experiment", ["numerics.limiter=nan"], "numerics.limiter"),
+        ("experiment", ["numerics.reconstruction=weno"], "numerics.reconstruction"),
     ],
 )
 def test_bad_values_name_their_field(name, sets, field):
@@ -208,9 +210,11 @@ def test_collapse_guard_names_the_mesh():
     assert e.value.field == "mesh.n_theta"
 
 
+@pytest.mark.slow
 def test_estimate_bounds_the_measured_peak(tmp_path):
     """A small float32 sod run in a fresh process: the estimate is above its peak resident
-    memory and within a factor of two of it."""
+    memory and within a factor of two of it (slow: 10 to 40 s for a new process's import,
+    compile and plots)."""
     n = 20000
     sets = [f"grid.cells={n}", "run.t_end=0.002", "run.snapshots=4"]
     case = load_case("sod")

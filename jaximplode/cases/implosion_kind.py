@@ -213,6 +213,12 @@ def _check_counts(case, h):
     integer("run.snapshots", r["snapshots"], 0)
     number("run.deflection", r["deflection"], 0.0, 1.0, hi_open=True, accepted="in (0, 1)")
     integer("numerics.block_steps", num["block_steps"], 1)
+    from .fluid_kind import LIMITERS
+
+    if num["reconstruction"] not in ("muscl", "first-order"):
+        raise InputError("numerics.reconstruction", num["reconstruction"], "muscl, first-order")
+    if num["limiter"] not in LIMITERS:
+        raise InputError("numerics.limiter", num["limiter"], ", ".join(LIMITERS))
     integer(
         "coupling.shell_substeps", cp["shell_substeps"], 0, accepted="an integer >= 0 (0: auto)"
     )
