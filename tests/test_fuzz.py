@@ -32,8 +32,10 @@ from jaximplode.errors import InputError
 
 NAMES = sorted(CASES)
 CLASSES = ("type", "sign", "nonfinite", "huge", "tiny", "missing", "unknown", "geometry")
-# Wall-clock budget of one example (s): validation is host-side numpy, milliseconds.
-EXAMPLE_BUDGET_S = 10.0
+# Wall-clock budget of one example (s): validation takes milliseconds once warm, but the
+# first example of a kind imports its modules and JAX compiles the small array operations
+# of its grid builder (seconds on a loaded machine); a hang still fails.
+EXAMPLE_BUDGET_S = 60.0
 
 OUTCOMES: collections.Counter = collections.Counter()
 
