@@ -70,7 +70,8 @@ def measure(path):
 
 def run_one(name, out, dtype, sets):
     """One ``jaximplode run`` in its own process: (wall time s, peak RSS bytes)."""
-    cmd = ["jaximplode", "run", name, "--out", out, "--dtype", dtype, "--no-progress"]
+    cmd = ["jaximplode", "run", name, "--out", out, "--dtype", dtype]
+    cmd += ["--no-progress", "--overwrite"]  # a rerun of the study replaces its runs
     cmd += [x for s in sets for x in ("--set", s)]
     print(" ".join(cmd), flush=True)
     t0 = time.perf_counter()

@@ -138,7 +138,7 @@ def main(argv=None):
         if not a.table:
             base = ["run.t_end=0.008"] if name in REFIT else BASE
             case = "experiment-calibrated" if name in REFIT else "experiment"
-            cmd = ["jaximplode", "run", case, "--out", out, "--dtype", dtype]
+            cmd = ["jaximplode", "run", case, "--out", out, "--dtype", dtype, "--overwrite"]
             cmd += [x for s in base + sets for x in ("--set", s)] + ["--no-progress"]
             print(" ".join(cmd), flush=True)
             t0 = time.perf_counter()
