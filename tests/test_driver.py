@@ -90,6 +90,19 @@ def test_ctrl_c_carries_the_partial_results(monkeypatch):
     assert float(res.state.t) == float(res.history["t"][-1]) > 0
 
 
+def test_a_fluid_case_stopped_by_its_step_limit_is_not_done():
+    from jaximplode.cases.fluid_kind import run
+
+    from .fluid.helpers import case
+
+    c = case("sod", grid={"x": {"cells": [40]}}, numerics={"block_steps": 4})
+    c["run"]["max_steps"] = 8
+    out = run(c, dtype="float64")
+    print(f"\n{out.status}: {out.diagnosis}")
+    assert out.status == "max-steps" and out.summary["steps"] == 8
+    assert "max_steps" in out.diagnosis and out.summary["final_time"] < 0.2
+
+
 @pytest.mark.slow  # about 70 s: 5568 steps of the default case
 def test_default_bubble_collapse_run_is_not_reported_done():
     from jaximplode.cases.fluid_kind import run

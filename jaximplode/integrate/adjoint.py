@@ -101,11 +101,9 @@ class CheckpointAdjoint(AbstractAdjoint):
         """The block length used with records every `every` steps (None: no records)."""
         if self.every is not None:
             return self.every
-        fits = [
-            d
-            for d in range(1, max_steps + 1)
-            if max_steps % d == 0 and (every is None or d % every == 0 or every % d == 0)
-        ]
+        small = [d for d in range(1, math.isqrt(max_steps) + 1) if max_steps % d == 0]
+        divisors = set(small) | {max_steps // d for d in small}
+        fits = [d for d in divisors if every is None or d % every == 0 or every % d == 0]
         return min(fits, key=lambda d: (abs(math.log(d) - 0.5 * math.log(max_steps)), d))
 
     def loop(self, step, record, done, every, max_steps: int, carry):
