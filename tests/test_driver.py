@@ -44,7 +44,9 @@ def test_a_stalled_time_step_is_its_own_status_with_a_diagnosis():
     assert res.history["t"].shape == (1,)  # the start only
     assert "no longer advances" in res.message
     # the fluid's host loop writes the code into the state, and diagnose names the cell
-    state, hist, snaps = run_host(system.solver, st0, t1=1e-4, sensors=system.sensors)
+    state, hist, snaps = run_host(
+        system.solver, st0, t1=1e-4, sensors=system.sensors, block_steps=BLOCK
+    )
     assert int(state.result) == R.STALLED
     msg = diagnose(system.solver, state)
     print("\n" + msg)

@@ -2,8 +2,9 @@
 adjoints against each other and against central differences, and its transforms.
 
 - The fluid: the original nested-scan runner (kept below as the reference) on Sod's
-  shock tube, bit for bit in float64, checkpointed and forward (the direct scan in the
-  other tests); the save times are landed on exactly.
+  shock tube (first order, forward Euler: the compile is most of the cost), bit for bit in
+  float64, checkpointed and forward (the direct scan in the other tests); the save times
+  are landed on exactly.
 - The shell: ``jaximplode.shell.dynamics.simulate`` on a ring under a pressure ramp, bit
   for bit.
 - slow: the coupled mode (b): ``jaximplode.coupling.coupled.advance`` for 10 steps, bit for
@@ -93,8 +94,8 @@ def reference_fluid_runner(solver, state0, sensors, t1, n_blocks, save_every):
 
 
 def test_fluid_reproduces_the_scanned_runner_bit_for_bit():
-    solver, st0, sens = sod()
-    t1 = 1.1e-4  # reached after 18 of the 24 steps: the last ones are no-ops
+    solver, st0, sens = sod(simple=True)
+    t1 = 1.1e-4  # reached after 17 of the 24 steps: the last ones are no-ops
     ref_state, ref = eqx.filter_jit(reference_fluid_runner)(solver, st0, sens, t1, 4, 6)
     assert int(ref_state.step) < 24 and not bool(ref["valid"][-1])
     system = FluidSystem(solver, sens)
@@ -157,7 +158,7 @@ def test_shell_reproduces_the_shell_runner_bit_for_bit():
     from jaximplode.shell import PressureRamp, aluminium_6061_t6, init_state, make_ring
     from jaximplode.shell import simulate as shell_simulate
 
-    ring = make_ring(0.02, 0.001, aluminium_6061_t6(), 24, ovality=0.01)
+    ring = make_ring(0.02, 0.001, aluminium_6061_t6(elastic=True), 24, ovality=0.01)
     load = PressureRamp(0.0, 2e11, 1e7)
     dt = float(ring.stable_dt(0.8))
     s0 = init_state(ring, load, dt=dt)
