@@ -95,6 +95,8 @@ def diagnose(solver: FluidSolver, state: FluidState) -> str:
         return "ok"
     if code == R.STALLED:
         return diagnose_stall(solver, state)
+    if code == R.MAX_STEPS:  # set by a host loop: no failed step to name
+        return f"{R.MESSAGES[code]}: at step {int(state.step)}, t = {float(state.t):.6g} s"
     cell = int(state.fail_cell)
     where = _where(solver, cell) if cell >= 0 else ""
     return (
