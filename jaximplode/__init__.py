@@ -8,6 +8,8 @@ __version__ = "0.1.0"
 from .builders import coupled_solver as coupled_solver
 from .builders import fluid_nodes as fluid_nodes
 from .builders import shell_model as shell_model
+from .cases.loader import Loaded as Loaded
+from .cases.loader import load as load
 from .design import Design as Design
 from .design import ImplosionDesign as ImplosionDesign
 from .discretisation import Discretisation as Discretisation
@@ -54,6 +56,7 @@ from .integrate import CoupledSystem as CoupledSystem
 from .integrate import DirectAdjoint as DirectAdjoint
 from .integrate import FluidSystem as FluidSystem
 from .integrate import ForwardAdjoint as ForwardAdjoint
+from .integrate import ImplosionSystem as ImplosionSystem
 from .integrate import SaveAt as SaveAt
 from .integrate import ShellSystem as ShellSystem
 from .integrate import Solution as Solution

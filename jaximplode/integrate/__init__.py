@@ -13,6 +13,7 @@ from .driver import DriveResult as DriveResult
 from .driver import drive as drive
 from .driver import status_of as status_of
 from .fluid_system import FluidSystem as FluidSystem
+from .implosion_system import ImplosionSystem as ImplosionSystem
 from .saveat import SaveAt as SaveAt
 from .shell_system import ShellSystem as ShellSystem
 from .simulate import simulate as simulate

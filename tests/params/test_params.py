@@ -149,12 +149,14 @@ def _perturbed(p, leaves, e):
     return p
 
 
-def _jvps_and_differences(f, p, leaves, rel=1e-6):
+def _jvps_and_differences(f, p, leaves, rel=1e-6, steps=None):
     """Forward-mode derivatives of ``f(p)`` along each leaf (one ``jax.jacfwd``, so one
     compile) and central differences with steps ``rel`` times the leaf (absolute 1e-3 for a
     leaf at 0): ``{name: (jvp, central difference, f(p))}``. A small step: the crushed
     tube's response curves within 1e-4 of the thickness (the difference quotient there is
-    twice the derivative), and float64 leaves the quotient at 1e-6 exact to about 1e-10."""
+    twice the derivative), and float64 leaves the quotient at 1e-6 exact to about 1e-10.
+    `steps`: absolute steps for named leaves whose effect on ``f`` is so small that a
+    relative 1e-6 leaves the quotient to round-off."""
     n = len(leaves)
     g = jax.jit(lambda e: f(_perturbed(p, leaves, e)))
     J = np.asarray(jax.jit(jax.jacfwd(lambda e: f(_perturbed(p, leaves, e))))(jnp.zeros(n)))
@@ -162,7 +164,7 @@ def _jvps_and_differences(f, p, leaves, rel=1e-6):
     out = {}
     for k, (name, get) in enumerate(leaves.items()):
         v = float(jnp.max(jnp.abs(get(p))))
-        h = rel * v if v > 0 else 1e-3
+        h = (steps or {}).get(name, rel * v if v > 0 else 1e-3)
         e = np.zeros(n)
         e[k] = h
         fd = (float(g(jnp.asarray(e))) - float(g(jnp.asarray(-e)))) / (2 * h)
@@ -309,7 +311,18 @@ def coupled_jvps():
 
     p, d = _coupled_setup()
     hist0 = init_state(shell_model(p, d), PressureRamp(0.0), dt=1e-7).hist
-    return _jvps_and_differences(_sensor_integral(d, hist0), p, COUPLED_LEAVES)
+    # the water at rest has no internal energy and is compressed by 0.1 %, so gamma0, S2,
+    # S3 and a change the integral by 1e-6 of itself or less: a relative 1e-6 step of
+    # gamma0 moved it by 1e-13 of itself, round-off (7 % off the derivative). The end
+    # correction moves the open end as the confinement's length does: the same step.
+    steps = {
+        "water.gamma0": 1e-3 * float(p.water.gamma0),
+        "water.S2": 1e-2,
+        "water.S3": 1e-2,
+        "water.a": 1e-2,
+        "confinement.end_correction": 1e-6 * float(p.confinement.length),
+    }
+    return _jvps_and_differences(_sensor_integral(d, hist0), p, COUPLED_LEAVES, steps=steps)
 
 
 @pytest.mark.slow
@@ -323,3 +336,66 @@ def test_coupled_leaf_jvp_matches_central_differences(coupled_jvps, name):
     print(f"\n{name}: jvp {g:.6e}, central difference {fd:.6e}, f {f0:.6e}")
     assert np.isfinite(g) and g != 0.0
     assert abs(g - fd) <= 0.05 * abs(fd)
+
+
+@pytest.mark.slow
+def test_implosion_system_through_simulate():
+    """``simulate(ImplosionSystem, init(params), params)``: the same history as the built
+    solver's own steps (float64, bit for bit), and ``jax.jvp`` in a leaf of ``Params``
+    through ``simulate`` (forward adjoint) equals the jvp of the direct steps."""
+    from jaximplode import ForwardAdjoint, ImplosionSystem, SaveAt, simulate
+    from jaximplode.coupling.coupled import block
+    from jaximplode.shell.dynamics import PressureRamp, init_state
+
+    case = _case("free-field", *FREE)
+    p, d = Params.from_case(case).astype("float64"), Discretisation.from_case(case)
+    sm = shell_model(p, d)
+    x0, hist0 = sm.X, init_state(sm, PressureRamp(0.0), dt=1e-7).hist
+    system = ImplosionSystem(d, x0, hist0, jnp.asarray(2.0e6))
+    n = 8
+
+    def via_simulate(q):
+        sol = simulate(
+            system,
+            system.init(q),
+            q,
+            t1=1.0,
+            saveat=SaveAt(steps=1),
+            adjoint=ForwardAdjoint(),
+            max_steps=n,
+        )
+        return sol.history["sensors"][:, 0]
+
+    def direct(q):
+        cs, st, sensors = coupled_solver(q, d, x0, hist0, 2.0e6)
+        return block(cs, sensors, jnp.asarray(1.0), n)(st)[1]["sensors"][:, 0]
+
+    a, b = jax.jit(via_simulate)(p), jax.jit(direct)(p)
+    np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    along = lambda f: lambda e: f(eqx.tree_at(lambda q: q.water.C, p, p.water.C + e))
+    ja = jax.jit(lambda e: jax.jvp(along(via_simulate), (e,), (jnp.ones(()),))[1])(0.0)
+    jb = jax.jit(lambda e: jax.jvp(along(direct), (e,), (jnp.ones(()),))[1])(0.0)
+    np.testing.assert_allclose(np.asarray(ja), np.asarray(jb), rtol=1e-10)
+    assert np.any(np.asarray(jb) != 0.0)
+
+
+@pytest.mark.slow
+def test_load_gives_the_case_builders_start():
+    """``jaximplode.load``: the predictor's equilibrium in water at rest at the collapse
+    pressure, as ``jaximplode run`` starts (float64: the same fluid state and shell
+    positions as the case builder's to 1e-12), and a run through ``simulate`` from it."""
+    import jaximplode as ji
+
+    L = ji.load("free-field", *FREE, dtype="float64")
+    pred = IK.predict(L.case)
+    sp = pred.state_at_peak
+    cs, st, _ = IK.build_coupled(L.case, "float64", sp.x, sp.hist, pred.collapse_pressure_absolute)
+    m = cs.fluid.model
+    np.testing.assert_allclose(
+        np.asarray(m.cons_to_prim(L.state0.fluid.U)), np.asarray(m.cons_to_prim(st.fluid.U)),
+        rtol=1e-12,
+    )  # fmt: skip
+    np.testing.assert_allclose(np.asarray(L.state0.shell.x), np.asarray(st.shell.x), rtol=1e-12)
+    assert L.disc.shell_substeps == 3
+    sol = ji.simulate(L.system, L.state0, L.params, t1=2e-5, max_steps=40)
+    assert int(sol.result) == 0 and int(sol.n_steps) > 0
