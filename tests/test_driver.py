@@ -13,7 +13,6 @@ end of a block and the run for done. Here the same state is made by hand in a sm
 
 import warnings
 
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -105,16 +104,28 @@ def test_a_fluid_case_stopped_by_its_step_limit_is_not_done():
     assert "max_steps" in out.diagnosis and out.summary["final_time"] < 0.2
 
 
-@pytest.mark.slow  # about 70 s: 5568 steps of the default case
-def test_default_bubble_collapse_run_is_not_reported_done():
-    from jaximplode.cases.fluid_kind import run
-    from jaximplode.config import load_case
+@pytest.mark.slow  # 20 s: 5568 steps of the default case in a subprocess
+def test_default_bubble_collapse_run_is_not_reported_done(tmp_path):
+    """The command line's float32 run, in a process of its own: the tests' x64 setting
+    would change the run."""
+    import subprocess
+    import sys
 
-    out = run(load_case("bubble-collapse"), dtype="float32")
-    print(f"\n{out.status}: {out.diagnosis}")
+    import h5py
+
+    out = tmp_path / "bubble"
+    cmd = [sys.executable, "-c", "import sys; from jaximplode.cli import main; sys.exit(main())"]
+    p = subprocess.run(
+        cmd + ["run", "bubble-collapse", "--out", str(out), "--no-progress"],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
+    print(f"\nexit {p.returncode}: {p.stderr.strip()[-400:]}")
+    with h5py.File(out / "results.h5") as f:
+        status, t_last = f.attrs["status"], float(f["time"][-1])
     # measured: stalled at t = 1.0005e-05 s after 5568 steps, cell (100,) at r = 1.005 mm
-    if out.summary["final_time"] < 110e-6 * (1 - 1e-6):
-        assert out.status == "stalled" and "cell" in out.diagnosis
+    if t_last < 110e-6 * (1 - 1e-6):
+        assert status == "stalled" and p.returncode == 3 and "cell" in p.stderr
     else:
-        assert out.status == "done"
-    assert jnp.isfinite(out.summary["final_time"])
+        assert status == "done" and p.returncode == 0
