@@ -4,16 +4,16 @@ benchmarks/results/).
 ``IK.predict(case)``, the volume-controlled Newton path following that every ``jaximplode
 run`` of an implosion case does first (float64, whatever the run's dtype), repeated
 `--repeats` times in one process: the first repeat includes the compiles. Each Newton
-iteration is timed (the jitted ``_newton_iteration``, blocked on its result), so the JSON
+iteration is timed (the jitted ``newton_iteration``, blocked on its result), so the JSON
 has the first call (compile + run), the median iteration and the iteration count. Then the
 iteration's parts are timed on the path's peak state (medians of 9): the bordered matrix's
-assembly (``_bordered``: the coloured JVPs and the scatter), the JVPs alone, the bordered
+assembly (``bordered_matrix``: the coloured JVPs and the scatter), the JVPs alone, the bordered
 matrix's LU and one Cholesky of its stiffness block (two of them at a converged point).
 
     python benchmarks/predictor.py [--case experiment] [--repeats 2] [--out predictor.json]
 
 To compare with another version of the code, run this script with ``PYTHONPATH`` pointing
-at that version's tree (the names it times exist since session 8).
+at that version's tree (one with ``jaximplode.shell.newton``, whose names it times).
 """
 
 import argparse
@@ -52,18 +52,19 @@ def main():
     from jaximplode.cases import shell_cases as SC
     from jaximplode.cases.registry import KINDS
     from jaximplode.config import resolve_case
+    from jaximplode.shell import colouring, newton
 
     case = resolve_case(KINDS["implosion"], a.case)
-    newton = S._newton_iteration
+    newton_iteration = S.newton_iteration
     calls = []
 
     def timed(*args, **kw):
         t0 = time.perf_counter()
-        out = jax.block_until_ready(newton(*args, **kw))
+        out = jax.block_until_ready(newton_iteration(*args, **kw))
         calls.append(time.perf_counter() - t0)
         return out
 
-    S._newton_iteration = timed
+    S.newton_iteration = timed
     runs = []
     try:
         for _ in range(a.repeats):
@@ -85,14 +86,14 @@ def main():
             )
             print(json.dumps(runs[-1]), flush=True)
     finally:
-        S._newton_iteration = newton
+        S.newton_iteration = newton_iteration
 
-    with IK._x64(case):
+    with SC.x64_context(case):
         model = SC.build_model(case, contact=False)
-        pat = S._pattern_cached(model)
+        pat = colouring.jacobian_pattern(model)
         sp = r.state_at_peak
         x, hist, p = sp.x, sp.hist, sp.p
-        bordered = eqx.filter_jit(S._bordered)
+        bordered = eqx.filter_jit(newton.bordered_matrix)
         A = bordered(model, pat, x, p, hist)[0]
         n = A.shape[0] - 1
         T = jnp.asarray(pat.tangents, x.dtype)
@@ -103,7 +104,7 @@ def main():
 
         parts = {
             "newton_iteration_s": _median(
-                newton, model, pat, x, p, hist, model.volume(x), jnp.zeros(2, x.dtype)
+                newton_iteration, model, pat, x, p, hist, model.volume(x), jnp.zeros(2, x.dtype)
             ),
             "bordered_s": _median(bordered, model, pat, x, p, hist),
             "jvps_s": _median(eqx.filter_jit(jvps), model, x, hist),

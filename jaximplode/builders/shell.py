@@ -17,8 +17,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..params import Params
+from ..shell import ShellModel, make_cylinder
 from ..shell.material import J2PlaneStress
-from ..shell.model import ShellModel, make_cylinder
 
 __all__ = ["shell_model"]
 

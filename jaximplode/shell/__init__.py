@@ -2,7 +2,12 @@
 
 - :mod:`~jaximplode.shell.material`: ``MAT_003`` plane-stress J2 material.
 - :mod:`~jaximplode.shell.model`: rotation-free Kirchhoff shell on a (theta, z) grid, rigid
-  caps, exact enclosed volume, gas, self-contact; plane-strain ring as ``n_z = 1``.
+  caps, exact enclosed volume, gas; plane-strain ring as ``n_z = 1``.
+- :mod:`~jaximplode.shell.vectors`: vector kernels (products, norms, point-segment and
+  point-triangle distances).
+- :mod:`~jaximplode.shell.contact`: penalty self-contact, fold guards, contact exclusions.
+- :mod:`~jaximplode.shell.builders`: ``make_cylinder`` and ``make_ring`` (imperfections,
+  reference metrics, masses).
 - :mod:`~jaximplode.shell.dynamics`: explicit central differences, loads, energy histories.
 - :mod:`~jaximplode.shell.buckling`: linear buckling / vibration eigenvalues, closed forms.
 - :mod:`~jaximplode.shell.collapse`: dynamic-relaxation collapse-pressure predictor.
@@ -39,6 +44,12 @@ from jaximplode.shell.buckling import (
 )
 from jaximplode.shell.buckling import (
     von_mises_pressure as von_mises_pressure,
+)
+from jaximplode.shell.builders import (
+    make_cylinder as make_cylinder,
+)
+from jaximplode.shell.builders import (
+    make_ring as make_ring,
 )
 from jaximplode.shell.collapse import (
     CollapseResult as CollapseResult,
@@ -108,12 +119,6 @@ from jaximplode.shell.material import (
 )
 from jaximplode.shell.model import (
     ShellModel as ShellModel,
-)
-from jaximplode.shell.model import (
-    make_cylinder as make_cylinder,
-)
-from jaximplode.shell.model import (
-    make_ring as make_ring,
 )
 from jaximplode.shell.static import (
     StaticSettings as StaticSettings,

@@ -102,7 +102,9 @@ class RampSettings:
     omega1: float
 
 
-def _reference_pressure(model: ShellModel):
+def reference_pressure(model: ShellModel):
+    """Expected collapse pressure (Pa): the elastic buckling pressure (von Mises, or the ring's),
+    capped by hoop yield ``sigma_y t / R`` unless the material is elastic."""
     mat = model.material
     E, nu = float(mat.E), float(mat.nu)
     R = float(model.radius)
@@ -134,7 +136,7 @@ def ramp_settings(
     E, nu, rho = float(mat.E), float(mat.nu), float(mat.rho)
     R = float(model.radius)
     t = float(jnp.mean(model.thickness))
-    p_ref = _reference_pressure(model) if p_ref is None else float(p_ref)
+    p_ref = reference_pressure(model) if p_ref is None else float(p_ref)
     w1 = ring_flexural_frequency(E, nu, rho, R, t, 2)
     V0 = float(model.volume0)
     Kb = E * t / (2.0 * R * V0 * (1.0 - nu**2))

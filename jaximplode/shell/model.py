@@ -41,16 +41,10 @@ centroid of the end ring), so a uniform external pressure is the conservative fo
 ``-p dV/dx`` (end load on the caps included) and the internal adiabatic gas
 ``p_g = p_g0 (V0/V)^gamma`` gives ``+p_g dV/dx``. Non-uniform pressure is applied face by face.
 
-**Self-contact.** A penalty between every node and every non-neighbouring wall segment of the
-same cross-section: energy ``k/2 max(0, (t_a+t_b)/2 - d)^2`` with ``d`` the point-segment
-distance, differentiable almost everywhere. Walls that meet across node rows (a short tube
-folding axially) are seen by the between-rows contact (``contact_rows``): each node against
-the nearest 3 x 3 patch of the wall's triangulated quads outside its neighbourhood, less what
-the section contact already applies to the node's own row's edges. A fold guard keeps each
-hinge from closing through itself, around the section and along the generator: a node's
-neighbour may not come closer than a wall thickness to the node's other segment (at a closed
-hinge the central tangent, and with it the normal of the bending strains, vanishes and
-reverses).
+**Self-contact** (:mod:`~jaximplode.shell.contact`): a penalty between each node and the
+non-neighbouring wall segments of its cross-section, with fold guards and an optional
+between-rows contact. The builders are in :mod:`~jaximplode.shell.builders`, the vector
+kernels in :mod:`~jaximplode.shell.vectors`.
 
 **The ring.** With ``n_z = 1`` the same code is a plane-strain ring of depth ``L``
 (``eps_zz = 0``, so the bending stiffness is ``E t^3 / (12 (1 - nu^2))``).
@@ -64,42 +58,27 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 
+from jaximplode.shell.contact import minimum_wall_gap, self_contact_energy
 from jaximplode.shell.material import J2PlaneStress, PlasticState
+from jaximplode.shell.vectors import cross, dot, triple, unit
 
-__all__ = ["ShellModel", "make_cylinder", "make_ring", "radial_mode"]
-
-
-def _cross(a, b):
-    return jnp.cross(a, b)
+__all__ = ["ShellModel", "section_normal", "tie_end_rings", "turning_angle"]
 
 
-def _dot(a, b):
-    return jnp.sum(a * b, axis=-1)
-
-
-def _safe_norm(a):
-    return jnp.sqrt(jnp.maximum(_dot(a, a), jnp.finfo(a.dtype).tiny))
-
-
-def _unit(a):
-    return a / _safe_norm(a)[..., None]
-
-
-def _turning_angle(x, xp, xm, tz):
+def turning_angle(x, xp, xm, tz):
     """Turning angle (rad) of the section at each node, in ``(-pi, pi]``, about the axial
     direction ``tz``: ``atan2(a . (e_- x e_+), e_- . e_+)``."""
-    a = _unit(tz)
+    a = unit(tz)
 
     def in_plane(e):
-        return _unit(e - _dot(e, a)[..., None] * a)
+        return unit(e - dot(e, a)[..., None] * a)
 
     em, ep = in_plane(x - xm), in_plane(xp - x)
-    return jnp.arctan2(_dot(a, _cross(em, ep)), _dot(em, ep)), em, a
+    return jnp.arctan2(dot(a, cross(em, ep)), dot(em, ep)), em, a
 
 
-def _section_normal(x, xp, xm, tz, wind=None):
+def section_normal(x, xp, xm, tz, wind=None):
     """Unit normal at each node: the bisector of the normals of its two circumferential
     segments, ``m_- `` rotated about the axial direction by half the turning angle
     ``phi = atan2(a . (e_- x e_+), e_- . e_+)``.
@@ -117,22 +96,11 @@ def _section_normal(x, xp, xm, tz, wind=None):
     (:meth:`ShellModel.unwrap`), so the normal stays continuous in time through a hinge that
     folds past flat (measured in a three-lobe coupled collapse: each wrap return-mapped up to
     27 J of spurious plastic work)."""
-    phi, em, a = _turning_angle(x, xp, xm, tz)
+    phi, em, a = turning_angle(x, xp, xm, tz)
     if wind is not None:
         phi = phi + (2.0 * jnp.pi) * wind
-    m = _cross(em, a)
-    return m * jnp.cos(0.5 * phi)[..., None] + _cross(a, m) * jnp.sin(0.5 * phi)[..., None]
-
-
-def _triple(p, q, r):
-    return _dot(p, _cross(q, r))
-
-
-def radial_mode(theta, z, L, n, m, amplitude, phase):
-    """Radial displacement ``A cos(n (theta - phase)) sin(m pi z / L)`` (m). For ``m = 0``
-    the mode is uniform along z."""
-    shape = jnp.sin(m * jnp.pi * z / L) if m > 0 else jnp.ones_like(z)
-    return amplitude * jnp.cos(n * (theta - phase)) * shape
+    m = cross(em, a)
+    return m * jnp.cos(0.5 * phi)[..., None] + cross(a, m) * jnp.sin(0.5 * phi)[..., None]
 
 
 class ShellModel(eqx.Module):
@@ -183,7 +151,8 @@ class ShellModel(eqx.Module):
         return 2.0 * math.pi / self.n_theta
 
     # ---------------------------------------------------------------------- kinematics
-    def _corner_tangents(self, x):
+    def corner_tangents(self, x):
+        """Tangents ``(x_theta, x_z)`` at the four corners, each ``(nt, nz, 4, 3)`` (m/rad, -)."""
         dth = self.dtheta
         tp = (jnp.roll(x, -1, 0) - x) / dth
         tm = (x - jnp.roll(x, 1, 0)) / dth
@@ -234,7 +203,7 @@ class ShellModel(eqx.Module):
     def turning_angles(self, x):
         """The section's turning angle at each node (rad, ``(nt, nz)``, in ``(-pi, pi]``)."""
         xp, xm = jnp.roll(x, -1, 0), jnp.roll(x, 1, 0)
-        return _turning_angle(x, xp, xm, self._axial_tangent(x))[0]
+        return turning_angle(x, xp, xm, self._axial_tangent(x))[0]
 
     def unwrap(self, x, phi_prev):
         """``(wind, phi)``: the winding that keeps the turning angle within pi of
@@ -244,7 +213,8 @@ class ShellModel(eqx.Module):
         wind = jnp.round((jax.lax.stop_gradient(phi_prev) - raw) / (2.0 * jnp.pi))
         return wind, raw + (2.0 * jnp.pi) * wind
 
-    def _curvature(self, x, wind=None, x_lo=None):
+    def curvature(self, x, wind=None, x_lo=None):
+        """Nodal ``(b, a)``: ``n . x_ab`` ``(nt, nz, 3)``, ``|x_a|^2`` ``(nt, nz, 2)`` (m, rad)."""
         dth = self.dtheta
         xp, xm = jnp.roll(x, -1, 0), jnp.roll(x, 1, 0)
 
@@ -268,9 +238,9 @@ class ShellModel(eqx.Module):
             xtt, tt = aX + au, bX + bu
         if self.ring:
             tz = jnp.zeros_like(x).at[..., 2].set(1.0)
-            n = _section_normal(x, xp, xm, tz, wind)
+            n = section_normal(x, xp, xm, tz, wind)
             b = jnp.stack(
-                [_dot(n, xtt), jnp.zeros_like(xtt[..., 0]), jnp.zeros_like(xtt[..., 0])], axis=-1
+                [dot(n, xtt), jnp.zeros_like(xtt[..., 0]), jnp.zeros_like(xtt[..., 0])], axis=-1
             )
         else:
             if x_lo is None:
@@ -279,9 +249,9 @@ class ShellModel(eqx.Module):
                 sX = z_stencils(self._extend(X), X)
                 su = z_stencils(self._extend_lin(u), u)
                 tz, xzz, xtz = (a + b for a, b in zip(sX, su, strict=True))
-            n = _section_normal(x, xp, xm, tz, wind)
-            b = jnp.stack([_dot(n, xtt), _dot(n, xzz), _dot(n, xtz)], axis=-1)
-        a = jnp.stack([_dot(tt, tt), _dot(tz, tz)], axis=-1)
+            n = section_normal(x, xp, xm, tz, wind)
+            b = jnp.stack([dot(n, xtt), dot(n, xzz), dot(n, xtz)], axis=-1)
+        a = jnp.stack([dot(tt, tt), dot(tz, tz)], axis=-1)
         return b, a
 
     def strains(self, x, wind=None, x_lo=None):
@@ -291,19 +261,19 @@ class ShellModel(eqx.Module):
         update) the positions are ``x + x_lo`` and the linear stencils are taken of the
         reference and the displacement apart (:meth:`_split`)."""
         if x_lo is None:
-            th, zz = self._corner_tangents(x)
+            th, zz = self.corner_tangents(x)
         else:
             X, u = self._split(x, x_lo)
-            (thX, zzX), (thu, zzu) = self._corner_tangents(X), self._corner_tangents(u)
+            (thX, zzX), (thu, zzu) = self.corner_tangents(X), self.corner_tangents(u)
             th, zz = thX + thu, (zzX if self.ring else zzX + zzu)
-        a11, a22, a12 = _dot(th, th), _dot(zz, zz), _dot(th, zz)
+        a11, a22, a12 = dot(th, th), dot(zz, zz), dot(th, zz)
         A = self.A_corner
         A11, A22, A12 = A[..., 0], A[..., 1], A[..., 2]
         em = jnp.stack(
             [0.5 * (a11 - A11) / A11, 0.5 * (a22 - A22) / A22, (a12 - A12) / jnp.sqrt(A11 * A22)],
             axis=-1,
         )
-        b, _ = self._curvature(x, wind, x_lo)
+        b, _ = self.curvature(x, wind, x_lo)
         B, An = self.B_node, self.A_node
         kap = jnp.stack(
             [
@@ -363,13 +333,13 @@ class ShellModel(eqx.Module):
         b = jnp.roll(x, -1, 0)[:, :-1]
         c = jnp.roll(x, -1, 0)[:, 1:]
         d = x[:, 1:]
-        t1 = _triple(a, b, c) + _triple(a, c, d)
-        t2 = _triple(a, b, d) + _triple(b, c, d)
+        t1 = triple(a, b, c) + triple(a, c, d)
+        t2 = triple(a, b, d) + triple(b, c, d)
         wall = (t1 + t2) / 12.0
         r0, rn = x[:, 0], x[:, -1]
         c0, cn = jnp.mean(r0, axis=0), jnp.mean(rn, axis=0)
-        cap_n = jnp.sum(_triple(cn, rn, jnp.roll(rn, -1, 0))) / 6.0
-        cap_0 = jnp.sum(_triple(c0, jnp.roll(r0, -1, 0), r0)) / 6.0
+        cap_n = jnp.sum(triple(cn, rn, jnp.roll(rn, -1, 0))) / 6.0
+        cap_0 = jnp.sum(triple(c0, jnp.roll(r0, -1, 0), r0)) / 6.0
         return wall, cap_0, cap_n
 
     def volume(self, x):
@@ -411,120 +381,8 @@ class ShellModel(eqx.Module):
 
     # ------------------------------------------------------------------------ contact
     def contact_energy(self, x):
-        """Penalty self-contact energy (J) within each cross-section."""
-        if not self.contact:
-            return jnp.zeros((), x.dtype)
-        t = jnp.moveaxis(self.thickness, 1, 0)
-        tseg = 0.5 * (t + jnp.roll(t, -1, 1))
-        nt = self.n_theta
-        ia = np.arange(nt)[:, None]
-        ib = np.arange(nt)[None, :]
-        sep = np.minimum(np.abs(ia - ib) % nt, nt - np.abs(ia - ib) % nt)
-        sep = np.minimum(sep, np.minimum(np.abs(ia - ib - 1) % nt, nt - np.abs(ia - ib - 1) % nt))
-        keep = jnp.asarray(sep > self.contact_exclude)
-        # node a against segment [b, b+1] of its own section, (nz, nt_a, nt_b), on separate
-        # x, y, z components (nz, nt): the (nz, nt, nt, 3) form with a trailing axis of 3
-        # vectorises poorly on the CPU (the shell's sub-step spent a third of its time here).
-        # An excluded pair's distance is masked below; its own segments' is exactly 0,
-        # where _pseg3's floor on the squared distance keeps the gradient 0, not 0/0
-        pc = tuple(jnp.moveaxis(x[..., i], 1, 0) for i in range(3))
-        d = _pseg3(
-            tuple(v[:, :, None] for v in pc),
-            tuple(v[:, None, :] for v in pc),
-            tuple(jnp.roll(v, -1, 1)[:, None, :] for v in pc),
-        )
-        gap0 = 0.5 * (t[:, :, None] + tseg[:, None, :])
-        pen = jnp.where(keep[None], jnp.maximum(gap0 - d, 0.0), 0.0)
-        h = self.radius * self.dtheta
-        area = jnp.moveaxis(jnp.sum(self.w_corner, axis=-1), 1, 0)
-        k = self.contact_stiffness * self.material.E * t * area / h**2  # (nz, nt) N/m
-
-        # the two walls of a fold: a node's neighbours are excluded from the pairs above,
-        # yet neither may come closer than a wall thickness to the node's other segment
-        # (without this a hinge of one node closes through itself: its turning angle passes
-        # pi, where the section normal, and with it the curvature, flips; measured in a
-        # three-lobe collapse, where each flip return-mapped ~1 J of spurious plastic work)
-        def fold_distance(c):
-            cp, cm = tuple(jnp.roll(v, -1, 1) for v in c), tuple(jnp.roll(v, 1, 1) for v in c)
-            return jnp.minimum(_pseg3(cp, c, cm), _pseg3(cm, c, cp))
-
-        xc = tuple(jnp.moveaxis(self.X[..., i], 1, 0) for i in range(3))
-        d_fold, d_ref = fold_distance(pc), fold_distance(xc)
-        gap_fold = jnp.minimum(0.5 * (jnp.roll(t, -1, 1) + jnp.roll(t, 1, 1)), 0.5 * d_ref)
-        pen_fold = jnp.maximum(gap_fold - d_fold, 0.0)
-        E = 0.5 * jnp.sum(k[:, :, None] * pen**2) + 0.5 * jnp.sum(k * pen_fold**2)
-        if self.ring or self.n_z < 3:
-            return E
-
-        # the same guard along the generator: an axial hinge (rows j-1, j, j+1 of one
-        # column) may not close through itself either. There the central axial tangent
-        # (x_{j+1} - x_{j-1}) / 2 dz, and with it the section normal of the bending strains,
-        # vanishes and reverses; measured on the `Al_150_2` shell crushed alone with rigid
-        # caps (the tube folds axially), the fold passed 170 degrees and 1.7 kJ of spurious
-        # plastic work appeared within 15 us (`tests/shell/test_collapse.py`)
-        def axial_fold_distance(c):
-            up, mid, dn = (tuple(v[sl] for v in c) for sl in (np.s_[2:], np.s_[1:-1], np.s_[:-2]))
-            return jnp.minimum(_pseg3(up, mid, dn), _pseg3(dn, mid, up))
-
-        d_ax, d_ax_ref = axial_fold_distance(pc), axial_fold_distance(xc)
-        gap_ax = jnp.minimum(0.5 * (t[2:] + t[:-2]), 0.5 * d_ax_ref)
-        pen_ax = jnp.maximum(gap_ax - d_ax, 0.0)
-        E = E + 0.5 * jnp.sum(k[1:-1] * pen_ax**2)
-        if not self.contact_rows:
-            return E
-        return E + self._rows_contact_energy(x, jnp.moveaxis(k, 0, 1))
-
-    def _rows_contact_energy(self, x, k):
-        """Between-rows self-contact (J): each node against the nearest patch of the wall's
-        triangulated quads outside its neighbourhood, so that walls meeting across node
-        rows are seen (the section contact above only sees its own row's segments). The
-        search takes the nearest non-excluded quad centroid (not differentiated) and its
-        3 x 3 patch of quads; the penalty is on the node's distance ``d`` to the patch's
-        surface, ``k/2 max(0, t - d)^2``, less the part the section contact already
-        applies to its own row's edges in the patch, ``k/2 max(0, t - d_row)^2``
-        (``d <= d_row``), so that a node against its own row's segment is not counted
-        twice. `k` ``(nt, nz)`` (N/m). Written on separate x, y, z components (a trailing
-        axis of 3 vectorises poorly on the CPU: about 9 times slower here)."""
-        nt, nz = self.n_theta, self.n_z
-        nn = nt * nz
-        excl = jnp.asarray(
-            _row_contact_tables(nt, nz, self.contact_exclude, self.contact_exclude_z)
-        )
-        xc = tuple(x[..., c] for c in range(3))  # (nt, nz) each
-        sg = tuple(jax.lax.stop_gradient(v) for v in xc)
-        cen = tuple(
-            (
-                0.25
-                * (v[:, :-1] + jnp.roll(v, -1, 0)[:, :-1] + jnp.roll(v, -1, 0)[:, 1:] + v[:, 1:])
-            ).reshape(-1)
-            for v in sg
-        )
-        pn = tuple(v.reshape(-1) for v in sg)
-        d2 = sum((a[:, None] - b[None, :]) ** 2 for a, b in zip(pn, cen, strict=True))
-        big = jnp.asarray(jnp.finfo(x.dtype).max, x.dtype)
-        qs = jnp.argmin(jnp.where(excl, big, d2), axis=1)  # (nn,)
-        kq, lq = qs // (nz - 1), qs % (nz - 1)
-        kk = (kq[:, None] + _NEAR[None, :, 0]) % nt  # (nn, 9)
-        kp = (kk + 1) % nt
-        ll = jnp.clip(lq[:, None] + _NEAR[None, :, 1], 0, nz - 2)
-        ex = excl[jnp.arange(nn)[:, None], kk * (nz - 1) + ll]
-        A = tuple(v[kk, ll] for v in xc)
-        B = tuple(v[kp, ll] for v in xc)
-        C = tuple(v[kp, ll + 1] for v in xc)
-        D = tuple(v[kk, ll + 1] for v in xc)
-        q = tuple(v.reshape(-1)[:, None] for v in xc)
-        d_tri = jnp.minimum(_ptri3(q, A, B, C), _ptri3(q, A, C, D))
-        far = jnp.asarray(10.0, x.dtype) * (self.radius + self.length)
-        d = jnp.min(jnp.where(ex, far, d_tri), axis=1)
-        # the node's own row among the patch's edges: a quad's lower edge (l = j) or upper
-        # edge (l + 1 = j), the segments the section contact measures
-        j = (jnp.arange(nn) % nz)[:, None]
-        d_lo = jnp.where(ll == j, _pseg3(q, A, B), far)
-        d_up = jnp.where(ll + 1 == j, _pseg3(q, D, C), far)
-        d_row = jnp.min(jnp.where(ex, far, jnp.minimum(d_lo, d_up)), axis=1)
-        gap = self.thickness.reshape(-1)
-        pen, pen_row = jnp.maximum(gap - d, 0.0), jnp.maximum(gap - d_row, 0.0)
-        return 0.5 * jnp.sum(k.reshape(-1) * (pen**2 - pen_row**2))
+        """Penalty self-contact energy (J): :func:`.contact.self_contact_energy`."""
+        return self_contact_energy(self, x)
 
     def contact_force(self, x):
         if not self.contact:
@@ -533,24 +391,8 @@ class ShellModel(eqx.Module):
         return -g, Ec
 
     def min_wall_gap(self, x):
-        """Smallest clearance (m) between a node's wall face and a non-neighbouring segment
-        of its cross-section, ``d - (t_a + t_b)/2``; negative means interpenetration."""
-        P = jnp.moveaxis(x, 1, 0)
-        t = jnp.moveaxis(self.thickness, 1, 0)
-        Q1 = jnp.roll(P, -1, 1)
-        tseg = 0.5 * (t + jnp.roll(t, -1, 1))
-        a, s0, s1 = P[:, :, None, :], P[:, None, :, :], Q1[:, None, :, :]
-        e = s1 - s0
-        u = jnp.clip(_dot(a - s0, e) / jnp.maximum(_dot(e, e), jnp.finfo(x.dtype).tiny), 0.0, 1.0)
-        d = _safe_norm(a - s0 - u[..., None] * e)
-        gap = d - 0.5 * (t[:, :, None] + tseg[:, None, :])
-        nt = self.n_theta
-        ia, ib = np.arange(nt)[:, None], np.arange(nt)[None, :]
-        sep = np.minimum(np.abs(ia - ib) % nt, nt - np.abs(ia - ib) % nt)
-        sep = np.minimum(sep, np.minimum(np.abs(ia - ib - 1) % nt, nt - np.abs(ia - ib - 1) % nt))
-        # pairs on opposite walls only: a quarter of the circumference apart or more
-        far = jnp.asarray(sep >= max(nt // 4, self.contact_exclude + 1))
-        return jnp.min(jnp.where(far, gap, jnp.inf))
+        """Smallest wall clearance (m): :func:`.contact.minimum_wall_gap`."""
+        return minimum_wall_gap(self, x)
 
     # --------------------------------------------------------------------------- misc
     def stable_dt(self, safety=0.8):
@@ -602,329 +444,3 @@ def tie_end_rings(a, mass, tie: bool):
     a0 = jnp.sum(m0 * a[:, 0, 2]) / jnp.sum(m0)
     a1 = jnp.sum(m1 * a[:, -1, 2]) / jnp.sum(m1)
     return a.at[:, 0, 2].set(a0).at[:, -1, 2].set(a1)
-
-
-def _exclusion(thickness, radius, n_theta):
-    """Neighbouring segments excluded from self-contact: those within 1.5 t along the wall
-    (at least 2). Needs concrete numbers; under a trace it falls back to 2."""
-    try:
-        t, R = float(jnp.max(thickness)), float(radius)
-    except (jax.errors.ConcretizationTypeError, TypeError):
-        return 2
-    return int(max(2, math.ceil(1.5 * t / (R * 2.0 * math.pi / n_theta))))
-
-
-def _exclusion_z(thickness, dz):
-    """Node rows excluded from the between-rows contact on either side: those within 1.5 t
-    along the generator (at least 1). Needs concrete numbers; under a trace 1."""
-    try:
-        t, h = float(jnp.max(thickness)), float(dz)
-    except (jax.errors.ConcretizationTypeError, TypeError):
-        return 1
-    return int(max(1, math.ceil(1.5 * t / h)))
-
-
-def _row_contact_tables(nt, nz, c_ex, z_ex):
-    """Static tables of the between-rows contact: for every node ``n = i nz + j`` and wall
-    quad ``q = k (nz-1) + l`` (corners ``(k, l), (k+1, l), (k+1, l+1), (k, l+1)``) whether
-    the pair is excluded (the quad within ``c_ex`` columns and ``z_ex`` rows of the node)."""
-    i = np.arange(nt)[:, None, None, None]
-    j = np.arange(nz)[None, :, None, None]
-    k = np.arange(nt)[None, None, :, None]
-    ll = np.arange(nz - 1)[None, None, None, :]
-
-    def circ(a, b):
-        d = np.abs(a - b) % nt
-        return np.minimum(d, nt - d)
-
-    cs = np.minimum(circ(i, k), circ(i, (k + 1) % nt))
-    zs = np.minimum(np.abs(j - ll), np.abs(j - ll - 1))
-    return ((cs <= c_ex) & (zs <= z_ex)).reshape(nt * nz, nt * (nz - 1))
-
-
-def _sub3(a, b):
-    return tuple(u - v for u, v in zip(a, b, strict=True))
-
-
-def _dot3(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def _cross3(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def _pseg3(q, a, b):
-    """Distance (m) from points `q` to the segments ``[a, b]``, all component tuples
-    ``(x, y, z)`` (broadcast)."""
-    e, w = _sub3(b, a), _sub3(q, a)
-    tiny = jnp.finfo(e[0].dtype).tiny
-    u = jnp.clip(_dot3(w, e) / jnp.maximum(_dot3(e, e), tiny), 0.0, 1.0)
-    r = tuple(wi - u * ei for wi, ei in zip(w, e, strict=True))
-    return jnp.sqrt(jnp.maximum(_dot3(r, r), tiny))
-
-
-def _ptri3(q, a, b, c):
-    """Distance (m) from points `q` to the triangles ``(a, b, c)``, all component tuples
-    ``(x, y, z)`` (broadcast): the normal distance where the projection falls inside, else
-    the nearest edge."""
-    ab, bc, ca = _sub3(b, a), _sub3(c, b), _sub3(a, c)
-    n = _cross3(ab, _sub3(c, a))
-    nn = _dot3(n, n)
-    tiny = jnp.finfo(nn.dtype).tiny
-    inside = (
-        (_dot3(_cross3(ab, _sub3(q, a)), n) >= 0.0)
-        & (_dot3(_cross3(bc, _sub3(q, b)), n) >= 0.0)
-        & (_dot3(_cross3(ca, _sub3(q, c)), n) >= 0.0)
-        & (nn > tiny)
-    )
-    dn = jnp.abs(_dot3(_sub3(q, a), n)) / jnp.sqrt(jnp.maximum(nn, tiny))
-    de = jnp.minimum(jnp.minimum(_pseg3(q, a, b), _pseg3(q, b, c)), _pseg3(q, c, a))
-    return jnp.where(inside, dn, de)
-
-
-_NEAR = np.array([(a, b) for a in (-1, 0, 1) for b in (-1, 0, 1)])
-
-
-def _gauss(n):
-    g, w = np.polynomial.legendre.leggauss(n)
-    return 0.5 * g, 0.5 * w
-
-
-def _finish(
-    X,
-    thickness,
-    radius,
-    length,
-    dz,
-    material,
-    n_theta,
-    n_z,
-    *,
-    end_rotation,
-    end_axial,
-    contact,
-    gas_pressure,
-    gas_gamma,
-    cap_mass,
-    contact_stiffness,
-    n_zeta,
-    dtype,
-    contact_rows=False,
-):
-    if end_axial not in ("free", "rigid", "held"):
-        raise ValueError(f'end_axial = {end_axial!r}: "free", "rigid" or "held"')
-    zg, zw = _gauss(n_zeta)
-    proto = ShellModel(
-        X=X,
-        thickness=thickness,
-        radius=radius,
-        length=length,
-        dz=dz,
-        A_corner=jnp.ones((n_theta, n_z, 4, 3), dtype),
-        w_corner=jnp.ones((n_theta, n_z, 4), dtype),
-        A_node=jnp.ones((n_theta, n_z, 2), dtype),
-        B_node=jnp.zeros((n_theta, n_z, 3), dtype),
-        mass=jnp.ones((n_theta, n_z), dtype),
-        free=jnp.ones((n_theta, n_z, 3), dtype),
-        zeta=jnp.asarray(zg, dtype),
-        zeta_w=jnp.asarray(zw, dtype),
-        material=material,
-        gas_pressure=jnp.asarray(gas_pressure, dtype),
-        gas_gamma=jnp.asarray(gas_gamma, dtype),
-        volume0=jnp.ones((), dtype),
-        contact_stiffness=jnp.asarray(contact_stiffness, dtype),
-        n_theta=n_theta,
-        n_z=n_z,
-        end_rotation=end_rotation,
-        end_axial=end_axial,
-        contact=contact,
-        contact_exclude=_exclusion(thickness, radius, n_theta),
-        contact_exclude_z=_exclusion_z(thickness, dz),
-        contact_rows=contact_rows,
-    )
-    model = _with_reference_metrics(proto, X, thickness, cap_mass)
-    return eqx.tree_at(lambda m: m.volume0, model, _volume(model, X))
-
-
-@eqx.filter_jit
-def _volume(model, x):
-    return model.volume(x)
-
-
-@eqx.filter_jit
-def _with_reference_metrics(proto, X, thickness, cap_mass):
-    """`proto` with its reference metrics, nodal masses and free-direction masks at `X`
-    (one compiled program: op by op, these dozens of small operations cost seconds of
-    dispatch and compilation at every model build)."""
-    n_theta, n_z, dtype = proto.n_theta, proto.n_z, X.dtype
-    th, zz = proto._corner_tangents(X)
-    A_corner = jnp.stack([_dot(th, th), _dot(zz, zz), _dot(th, zz)], axis=-1)
-    area = _safe_norm(_cross(th, zz)) * proto.dtheta * proto.dz / 4.0
-    if n_z > 1:
-        valid = np.ones((n_theta, n_z, 4))
-        valid[:, -1, 0:2] = 0.0
-        valid[:, 0, 2:4] = 0.0
-        area = area * jnp.asarray(valid, dtype)
-    B, A_node = proto._curvature(X)
-    node_area = jnp.sum(area, axis=-1)
-    mass = proto.material.rho * thickness * node_area
-    free = np.ones((n_theta, n_z, 3))
-    if n_z == 1:
-        free[..., 2] = 0.0
-    else:
-        free[:, 0, :2] = 0.0
-        free[:, -1, :2] = 0.0
-        if proto.end_axial == "held":
-            free[:, 0, 2] = 0.0
-            free[:, -1, 2] = 0.0
-        mass = mass.at[:, 0].add(cap_mass / n_theta).at[:, -1].add(cap_mass / n_theta)
-    return eqx.tree_at(
-        lambda m: (m.A_corner, m.w_corner, m.A_node, m.B_node, m.mass, m.free),
-        proto,
-        (A_corner, area, A_node, B, mass, jnp.asarray(free, dtype)),
-    )
-
-
-def _imperfect_positions(theta, z, R, L, ovality, modes, field):
-    w = radial_mode(theta, z, L, 2, 1, ovality * R, 0.0)
-    for n, m, amp, ph in modes:
-        w = w + radial_mode(theta, z, L, n, m, amp, ph)
-    r = R + w
-    X = jnp.stack([r * jnp.cos(theta), r * jnp.sin(theta), z], axis=-1)
-    if field is not None:
-        X = X + field
-    return X
-
-
-def make_cylinder(
-    radius,
-    length,
-    thickness,
-    material: J2PlaneStress,
-    n_theta=32,
-    n_z=17,
-    *,
-    ovality=0.0,
-    eccentricity=0.0,
-    modes=(),
-    imperfection_field=None,
-    end_axial="free",
-    end_rotation="pinned",
-    contact=True,
-    gas_pressure=0.0,
-    gas_gamma=1.4,
-    cap_mass=0.0,
-    contact_stiffness=1.0,
-    n_zeta=5,
-    ovality_shape="sine",
-    dtype=None,
-    contact_rows=False,
-) -> ShellModel:
-    """A closed cylinder with rigid end caps.
-
-    **Arguments:**
-
-    - `radius`: mid-surface radius R (m). `length`: L (m). `thickness`: t0 (m).
-    - `material`: a :class:`J2PlaneStress`.
-    - `n_theta`, `n_z`: nodes around and along (static; ``n_z >= 3``).
-    - `ovality`: Delta0 = (a_max - a_min)/(a_max + a_min) of CASES.md, applied as the radial
-      mode ``Delta0 R cos(2 theta) sin(pi z / L)`` (``ovality_shape="sine"``) or uniform along z
-      (``"uniform"``).
-    - `eccentricity`: Xi0, with ``t(theta) = t0 (1 + Xi0 cos theta)``.
-    - `modes`: radial Fourier modes ``(n, m, amplitude (m), phase (rad))``:
-      ``A cos(n (theta - phase)) sin(m pi z / L)`` (uniform in z if ``m = 0``).
-    - `imperfection_field`: optional ``(n_theta, n_z, 3)`` displacement added to the nodes
-      (e.g. a scaled buckling mode from :func:`jaximplode.shell.buckling_mode`).
-    - `end_axial`: ``"free"`` (caps carry the end load, each end node free axially),
-      ``"rigid"`` (the same load, each end ring translating as one rigid cap) or
-      ``"held"``.
-    - `end_rotation`: ``"pinned"`` (simply supported) or ``"clamped"``.
-    - `gas_pressure`: initial internal gas pressure (Pa), 0 for none; `gas_gamma`.
-    - `cap_mass`: mass of each end cap (kg), lumped onto its ring's axial motion.
-    - `contact_rows`: with `contact`, also the between-rows self-contact (each node against
-      the nearest patch of the wall's quads), for walls that meet across node rows
-      (experimental and about four times the shell step's cost, so off by default).
-    """
-    dtype = dtype or jnp.result_type(float)
-    f = lambda v: jnp.asarray(v, dtype)
-    R, L, t0 = f(radius), f(length), f(thickness)
-    th = jnp.asarray(np.arange(n_theta) * 2.0 * np.pi / n_theta, dtype)
-    z = jnp.linspace(0.0, 1.0, n_z, dtype=dtype) * L
-    TH, Z = jnp.meshgrid(th, z, indexing="ij")
-    modes = tuple((int(n), int(m), f(a), f(p)) for n, m, a, p in modes)
-    ov = f(ovality)
-    if ovality_shape == "uniform":
-        modes = modes + ((2, 0, ov * R, f(0.0)),)
-        ov = f(0.0)
-    X = _imperfect_positions(TH, Z, R, L, ov, modes, imperfection_field)
-    t = t0 * (1.0 + f(eccentricity) * jnp.cos(TH))
-    return _finish(
-        X,
-        t,
-        R,
-        L,
-        L / (n_z - 1),
-        material,
-        n_theta,
-        n_z,
-        end_rotation=end_rotation,
-        end_axial=end_axial,
-        contact=contact,
-        gas_pressure=gas_pressure,
-        gas_gamma=gas_gamma,
-        cap_mass=cap_mass,
-        contact_stiffness=contact_stiffness,
-        contact_rows=contact_rows,
-        n_zeta=n_zeta,
-        dtype=dtype,
-    )
-
-
-def make_ring(
-    radius,
-    thickness,
-    material: J2PlaneStress,
-    n_theta=64,
-    *,
-    depth=1.0,
-    ovality=0.0,
-    eccentricity=0.0,
-    modes=(),
-    imperfection_field=None,
-    contact=True,
-    gas_pressure=0.0,
-    gas_gamma=1.4,
-    contact_stiffness=1.0,
-    n_zeta=5,
-    dtype=None,
-) -> ShellModel:
-    """A plane-strain ring (one cross-section of depth `depth` m) with the same physics.
-    `ovality` is ``Delta0 R cos(2 theta)``; `modes` are ``(n, amplitude, phase)``."""
-    dtype = dtype or jnp.result_type(float)
-    f = lambda v: jnp.asarray(v, dtype)
-    R, t0, Ld = f(radius), f(thickness), f(depth)
-    th = jnp.asarray(np.arange(n_theta) * 2.0 * np.pi / n_theta, dtype)[:, None]
-    z = jnp.zeros_like(th)
-    modes3 = tuple((int(n), 0, f(a), f(p)) for n, a, p in modes) + ((2, 0, f(ovality) * R, f(0.0)),)
-    X = _imperfect_positions(th, z, R, Ld, f(0.0), modes3, imperfection_field)
-    t = t0 * (1.0 + f(eccentricity) * jnp.cos(th))
-    return _finish(
-        X,
-        t,
-        R,
-        Ld,
-        Ld,
-        material,
-        n_theta,
-        1,
-        end_rotation="pinned",
-        end_axial="free",
-        contact=contact,
-        gas_pressure=gas_pressure,
-        gas_gamma=gas_gamma,
-        cap_mass=0.0,
-        contact_stiffness=contact_stiffness,
-        n_zeta=n_zeta,
-        dtype=dtype,
-    )

@@ -6,26 +6,11 @@ liquid-filled test vessel. Volume control passes the limit point of pressure loa
 arc-length constraint, as long as ``V`` itself decreases monotonically along the path, which it
 does for tubes and rings under external pressure (Riks 1979; Crisfield 1981, "A fast
 incremental/iterative solution procedure that handles snap-through", Comput. Struct. 13 —
-displacement/volume control as the simplest continuation). Each increment solves the bordered
-system
-
-    [ K   -g ] [du]   = - [ F            ]      F = f_int(x; h_n) + (p_gas(V) - p) g,
-    [ g^T  0 ] [dp]       [ V - V0 + lam ]      g = dV/dx,
-
-by Newton's method, with the plastic history return-mapped from the last converged increment
-(backward Euler in the strain increment). The tangent ``K`` is the exact derivative of the
-discrete internal force (consistent tangent of the return map, by forward-mode autodiff),
-assembled from ``3 k_theta k_z`` Jacobian-vector products by a column colouring of the
-(theta, z) grid: a node's force depends only on nodes within two grid steps (curvature second
-differences), so nodes five steps apart can be perturbed together (Curtis, Powell & Reid 1974,
-"On the estimation of sparse Jacobian matrices", IMA J. Appl. Math. 13). The gas term's dense
-rank-one part ``p_gas'(V) g g^T`` is added exactly. Rigid-body modes allowed by the supports
-(axial translation of a tube with free ends; translations and rotation of a ring) are removed by
-a penalty on their amplitude, which does not change the equilibrium because internal and
-pressure forces are exactly self-equilibrated. Rigid caps (``end_axial = "rigid"``) make each
-end ring's axial DOFs one unknown, the cap's translation: the system is ``T^T K T`` with ``T``
-the 0/1 map from the unknowns to the free DOFs, and a cap's residual is its ring's total
-axial force.
+displacement/volume control as the simplest continuation). Each increment is solved by
+Newton's method on the bordered system of :mod:`~jaximplode.shell.newton`, with the exact
+tangent assembled by the colouring of :mod:`~jaximplode.shell.colouring`; a secant
+predictor starts each increment, the increment grows after easy solves and shrinks after
+failed ones, and a loss of stability is located by bisection.
 
 Why static as well as the dynamic-relaxation predictor (:mod:`~jaximplode.shell.collapse`):
 with small imperfections the buckling mode grows slowly near the bifurcation (the relaxation
@@ -36,13 +21,11 @@ rate and no damping to choose.
 **Collapse pressure** is the vertex of the parabola through the three increments around the
 largest pressure, a smooth function of the increments' pressures at fixed control values.
 
-**Sensitivities** (design gradients, see `tangents` below) by direct differentiation along
-the path (Kleiber,
-Antúnez, Hien & Kowalczyk 1997, *Parameter Sensitivity in Nonlinear Mechanics*, ch. 6): at every
-converged increment ``A [du'; dp'] = -[dF/dtheta + dF/dh_n h_n'; dC/dtheta]`` with the same
-bordered matrix ``A``, then the history's tangent by forward mode through the return map. The
-result is the exact derivative of the discrete predictor, for any number of directions at the
-cost of one extra solve per increment each.
+**Sensitivities** (design gradients along `tangents`) by direct differentiation along the
+path (Kleiber, Antúnez, Hien & Kowalczyk 1997, *Parameter Sensitivity in Nonlinear Mechanics*,
+ch. 6; :func:`~jaximplode.shell.newton.tangent_step` at every converged increment), then
+through the parabola's vertex: the exact derivative of the discrete predictor, for any number
+of directions at the cost of one extra solve per increment each.
 
 All lengths m, pressures Pa, volumes m^3.
 """
@@ -59,12 +42,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaximplode.shell.buckling import linear_buckling
-from jaximplode.shell.collapse import CollapseResult, _reference_pressure, lobe_count
+from jaximplode.shell.collapse import CollapseResult, lobe_count, reference_pressure
+from jaximplode.shell.colouring import jacobian_pattern
 from jaximplode.shell.dynamics import PressureRamp, init_state
 from jaximplode.shell.material import PlasticState
 from jaximplode.shell.model import ShellModel
+from jaximplode.shell.newton import newton_iteration, tangent_step
 
-__all__ = ["StaticSettings", "predict_collapse_static", "colour_pattern"]
+__all__ = ["StaticSettings", "predict_collapse_static"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,255 +92,6 @@ class StaticSettings:
     max_increments: int = 400
     bisections: int = 6
     continue_dynamic: bool = True
-
-
-# -------------------------------------------------------------------- colouring
-def _ring_colouring(n: int, w: int) -> np.ndarray:
-    """Colours of the `n` nodes of a periodic ring such that nodes closer than `w` steps
-    differ, with the fewest colours, ``k = ceil(n / floor(n / w))``: nodes of one colour are
-    at least `w` steps apart around the ring, so a colour holds at most ``floor(n / w)`` of
-    them, and no colouring has fewer. This one cuts the ring into ``floor(n / w)`` runs of
-    length ``k`` or ``k - 1`` (both at least `w`), each coloured 0, 1, 2, ... . A ring of
-    at most `w` nodes gets one colour per node."""
-    if n <= w:
-        return np.arange(n)
-    q = n // w
-    k = -(-n // q)
-    sizes = [k] * (n - q * (k - 1)) + [k - 1] * (q * k - n)
-    return np.concatenate([np.arange(m) for m in sizes])
-
-
-def colour_pattern(n_theta: int, n_z: int, reach: int = 2):
-    """Column colouring of the node grid for a force stencil of half-width `reach`: node
-    ``(i, j)`` gets colour ``c_theta(i) k_z + (j mod k_z)``, with ``c_theta`` the fewest
-    colours of the periodic ring that keep equal colours ``2 reach + 1`` steps apart
-    (:func:`_ring_colouring`; 6 for the default 32 nodes, where ``i mod 8`` needed 8) and
-    ``k_z = 2 reach + 1``; returns ``(colour (nt, nz) int, n_colours, offsets)``."""
-    w = 2 * reach + 1
-    ct = _ring_colouring(n_theta, w)
-    kt = int(ct.max()) + 1
-    kz = min(w, n_z)
-    j = np.arange(n_z)[None, :]
-    colour = ct[:, None] * kz + (j % kz)
-    dz = range(-reach, reach + 1) if n_z > 1 else (0,)
-    offsets = [(a, b) for a in range(-reach, reach + 1) for b in dz]
-    return colour, kt * kz, offsets
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class _Pattern:
-    """Static index arrays of the coloured Jacobian restricted to the free DOFs. Compared and
-    hashed by identity (``eq=False``), so one cached instance is a jit-static argument."""
-
-    tangents: np.ndarray  # (n_colours * 3, nt, nz, 3) 0/1 seed directions
-    src: np.ndarray  # flat indices into the stacked JVPs
-    rows: np.ndarray  # the unknown's row (tied rings' entries are summed: T^T K T)
-    cols: np.ndarray  # the unknown's column
-    free_idx: np.ndarray  # flat full-DOF index of each free DOF
-    n_free: int
-    rigid: np.ndarray  # (n_rigid, 3) mode kinds present: translations e_x, e_y, e_z, rot_z
-    group: np.ndarray  # (n_free,) the unknown each free DOF is: rigid caps tie a ring's axial
-    n_red: int  # number of unknowns (n_free without rigid caps)
-    counts: np.ndarray  # (n_red,) free DOFs per unknown
-
-    def reduce(self, v):
-        """Free-DOF forces ``(..., n_free)`` to the unknowns' (``T^T v``: a tied ring's sum)."""
-        if self.n_red == self.n_free:
-            return v
-        w = jax.ops.segment_sum(jnp.moveaxis(v, -1, 0), self.group, self.n_red)
-        return jnp.moveaxis(w, 0, -1)
-
-    def expand(self, d):
-        """The unknowns' displacements ``(n_red,)`` to the free DOFs (``T d``)."""
-        if self.n_red == self.n_free:
-            return d
-        return d[self.group]
-
-
-def _pattern(model: ShellModel) -> _Pattern:
-    nt, nz = model.n_theta, model.n_z
-    free = np.asarray(model.free) > 0.5
-    colour, nc, offsets = colour_pattern(nt, nz)
-    tangents = np.zeros((nc * 3, nt, nz, 3))
-    for c in range(nc):
-        for d in range(3):
-            tangents[c * 3 + d, ..., d] = (colour == c) * free[..., d]
-    full = nt * nz * 3
-    free_flat = free.reshape(-1)
-    free_idx = np.flatnonzero(free_flat)
-    to_free = -np.ones(full, dtype=np.int64)
-    to_free[free_idx] = np.arange(free_idx.size)
-    I, J = np.meshgrid(np.arange(nt), np.arange(nz), indexing="ij")
-    src, rows, cols = [], [], []
-    for a, b in offsets:
-        Ic, Jc = (I + a) % nt, J + b
-        ok = (Jc >= 0) & (Jc < nz)
-        Ir, Jr, Ic, Jc = I[ok], J[ok], Ic[ok], Jc[ok]
-        cc = colour[Ic, Jc]
-        for dd in range(3):
-            for d in range(3):
-                r = (Ir * nz + Jr) * 3 + dd
-                col = (Ic * nz + Jc) * 3 + d
-                s = ((cc * 3 + d) * nt + Ir) * nz * 3 + Jr * 3 + dd
-                rows.append(r)
-                cols.append(col)
-                src.append(s)
-    rows, cols, src = (np.concatenate(v) for v in (rows, cols, src))
-    # the same column node can be reached by two offsets only on tiny grids: keep one
-    key = rows * full + cols
-    _, first = np.unique(key, return_index=True)
-    rows, cols, src = rows[first], cols[first], src[first]
-    keep = (to_free[rows] >= 0) & (to_free[cols] >= 0)
-    kinds = [k for k in range(3) if np.all(free[..., k])]
-    if np.all(free[..., :2]):
-        kinds.append(3)
-    # rigid caps: each end ring's axial DOFs are one unknown, the cap's translation
-    rep = np.arange(free_idx.size)
-    if model.end_axial == "rigid" and nz > 1:
-        comp, row = free_idx % 3, (free_idx // 3) % nz
-        for jj in (0, nz - 1):
-            members = np.flatnonzero((comp == 2) & (row == jj))
-            rep[members] = members[0]
-    _, group = np.unique(rep, return_inverse=True)
-    counts = np.bincount(group)
-    return _Pattern(
-        tangents=tangents,
-        src=src[keep],
-        rows=group[to_free[rows[keep]]],
-        cols=group[to_free[cols[keep]]],
-        free_idx=free_idx,
-        n_free=int(free_idx.size),
-        rigid=np.asarray(kinds, dtype=np.int64),
-        group=group,
-        n_red=int(counts.size),
-        counts=counts,
-    )
-
-
-# -------------------------------------------------------------------- residual
-def _forces_local(model: ShellModel, x, p, p_gas, hist):
-    """Nodal out-of-balance force (N) at fixed scalar pressures, and the new history."""
-    g = jax.grad(model.volume)(x)
-    f_int, new, U, Wp = model.internal_force(x, hist)
-    return (f_int + (p_gas - p) * g) * model.free, (new, U, Wp)
-
-
-def _residual(model: ShellModel, x, p, hist):
-    V = model.volume(x)
-    F, _ = _forces_local(model, x, p, model.gas_pressure_at(V), hist)
-    return F, V
-
-
-def _rigid_modes(x, kinds, free_idx, dtype):
-    ms = []
-    for k in kinds:
-        m = jnp.zeros_like(x)
-        if k < 3:
-            m = m.at[..., k].set(1.0)
-        else:
-            m = m.at[..., 0].set(-x[..., 1]).at[..., 1].set(x[..., 0])
-        v = m.reshape(-1)[free_idx]
-        ms.append(v / jnp.linalg.norm(v))
-    if not ms:
-        return jnp.zeros((0, free_idx.size), dtype)
-    return jnp.stack(ms)
-
-
-def _bordered(model: ShellModel, pat: _Pattern, x, p, hist):
-    """The bordered Newton matrix (n_red + 1)^2, the residual on the unknowns, V and the new
-    history."""
-    V, g = jax.value_and_grad(model.volume)(x)
-    pg = model.gas_pressure_at(V)
-
-    def fun(y):
-        return _forces_local(model, y, p, pg, hist)
-
-    F, lin, (new, U, Wp) = jax.linearize(fun, x, has_aux=True)
-    T = jnp.asarray(pat.tangents, x.dtype)
-    vals = jax.vmap(lin)(T).reshape(-1)[pat.src]
-    n = pat.n_red
-    gf = pat.reduce(g.reshape(-1)[pat.free_idx])
-    dpg = jax.grad(model.gas_pressure_at)(V)
-    # the rigid modes are uniform on a tied ring: their value there is the group's mean
-    M = _rigid_modes(x, pat.rigid, pat.free_idx, x.dtype)
-    if pat.n_red != pat.n_free:
-        M = pat.reduce(M) / jnp.asarray(pat.counts, x.dtype)
-        M = M / jnp.maximum(jnp.linalg.norm(M, axis=-1, keepdims=True), jnp.finfo(x.dtype).tiny)
-    # K = T^T (dF/dx) T + p_gas' g g^T - alpha M^T M, K negative definite where stable; the
-    # sparse part and the border are scattered straight into the reduced bordered matrix
-    # (a tied ring's entries summed by the scatter), the dense low-rank parts added in one
-    # product, so the dense matrix is written twice
-    diag = jax.ops.segment_sum(jnp.where(pat.rows == pat.cols, vals, 0.0), pat.rows, n)
-    alpha = jnp.mean(jnp.abs(diag + dpg * gf * gf))
-    rows = np.concatenate([pat.rows, np.arange(n), np.full(n, n)])
-    cols = np.concatenate([pat.cols, np.full(n, n), np.arange(n)])
-    A = jnp.zeros((n + 1, n + 1), x.dtype).at[rows, cols].add(jnp.concatenate([vals, -gf, gf]))
-    Ub = jnp.concatenate([gf[None], M], axis=0)  # (1 + n_rigid, n)
-    c = jnp.concatenate([dpg[None], jnp.full((M.shape[0],), -alpha, x.dtype)])
-    A = A.at[:n, :n].add((Ub.T * c) @ Ub)
-    return A, pat.reduce(F.reshape(-1)[pat.free_idx]), V, new, U, Wp
-
-
-@eqx.filter_jit
-def _newton_iteration(model, pat, x, p, hist, V_target, tols):
-    """Residual norms at ``(x, p)``, the history there, and the Newton update."""
-    A, F, V, new, U, Wp = _bordered(model, pat, x, p, hist)
-    norms = jnp.stack([jnp.max(jnp.abs(F)), jnp.abs(V - V_target)])
-    converged = (norms[0] <= tols[0]) & (norms[1] <= tols[1])
-    # stability under volume control: K positive definite on the constant-volume subspace,
-    # i.e. K + beta g g^T positive definite for a large beta (Finsler's lemma); a Cholesky
-    # factorisation fails (NaN) exactly when it is not. det A cannot tell: the n-lobe modes
-    # come in nearly equal pairs (cos n theta, sin n theta) whose sign changes cancel.
-    n = A.shape[0] - 1
-    pd = lambda B: jnp.all(jnp.isfinite(jnp.linalg.cholesky(B))).astype(x.dtype)
-
-    def stability(_):
-        # 2: stable under pressure and volume control; 1: volume control only; 0: neither.
-        # Only the converged point's stability is used, and it needs no Newton update.
-        K, gf = A[:n, :n], A[n, :n]
-        beta = 1e3 * jnp.max(jnp.abs(jnp.diagonal(K))) / jnp.sum(gf * gf)
-        Ks = -0.5 * (K + K.T)
-        return pd(Ks + beta * jnp.outer(gf, gf)) + pd(Ks), jnp.zeros(n + 1, x.dtype)
-
-    def update(_):
-        rhs = -jnp.concatenate([F, (V - V_target)[None]])
-        lu, piv = jax.scipy.linalg.lu_factor(A)
-        return jnp.asarray(-1.0, x.dtype), jax.scipy.linalg.lu_solve((lu, piv), rhs)
-
-    sign, d = jax.lax.cond(converged, stability, update, None)
-    du = jnp.zeros(x.size, x.dtype).at[pat.free_idx].set(pat.expand(d[:-1])).reshape(x.shape)
-    return x + du, p + d[-1], norms, sign, new, U, Wp
-
-
-@eqx.filter_jit
-def _tangent_step(model, model_dot, pat, x, p, hist, hist_dot, x_held_dot, lam):
-    """Direct differentiation of one converged increment: returns ``(x', p', h_n')``."""
-    A, _, _, _, _, _ = _bordered(model, pat, x, p, hist)
-
-    def res(m, y, h):
-        F, V = _residual(m, y, p, h)
-        Fr = pat.reduce(F.reshape(-1)[pat.free_idx])
-        return jnp.concatenate([Fr, (V - m.volume0 + lam)[None]])
-
-    _, r_dot = jax.jvp(res, (model, x, hist), (model_dot, x_held_dot, hist_dot))
-    d = jnp.linalg.solve(A, -r_dot)
-    x_dot = x_held_dot.reshape(-1).at[pat.free_idx].set(pat.expand(d[:-1])).reshape(x.shape)
-
-    def new_hist(m, y, h):
-        return m.internal_force(y, h)[1]
-
-    _, h_dot = jax.jvp(new_hist, (model, x, hist), (model_dot, x_dot, hist_dot))
-    return x_dot, d[-1], h_dot
-
-
-_PATTERNS: dict = {}
-
-
-def _pattern_cached(model):
-    key = (model.n_theta, model.n_z, model.end_axial, np.asarray(model.free).tobytes())
-    if key not in _PATTERNS:
-        _PATTERNS[key] = _pattern(model)
-    return _PATTERNS[key]
 
 
 def _vertex(lams, ps):
@@ -414,12 +150,12 @@ def predict_collapse_static(
     if model.contact:
         model = dataclasses.replace(model, contact=False)
     tangents = [dataclasses.replace(m, contact=False) if m.contact else m for m in tangents]
-    pat = _pattern_cached(model)
+    pat = jacobian_pattern(model)
     dtype = model.X.dtype
     mat = model.material
     E, nu = float(mat.E), float(mat.nu)
     R, t = float(model.radius), float(jnp.mean(model.thickness))
-    p_ref = _reference_pressure(model) if p_ref is None else float(p_ref)
+    p_ref = reference_pressure(model) if p_ref is None else float(p_ref)
     V0 = float(model.volume0)
     Kb = E * t / (2.0 * R * V0 * (1.0 - nu**2))
     lam_ref = p_ref / Kb if lam_ref is None else float(lam_ref)
@@ -445,7 +181,7 @@ def predict_collapse_static(
         V_t = jnp.asarray(V0 - lam_t, dtype)
         pi = jnp.asarray(pi, dtype)
         for it in range(st.max_iterations + 1):
-            x_n, p_n, norms, sign, new, U, Wp = _newton_iteration(
+            x_n, p_n, norms, sign, new, U, Wp = newton_iteration(
                 model, pat, xi, pi, h_prev, V_t, tols
             )
             n_iter[0] += 1
@@ -468,7 +204,7 @@ def predict_collapse_static(
 
     def accept(lam_t, sol, h_prev):
         for k, m_dot in enumerate(tangents):
-            xd, pd, hd = _tangent_step(
+            xd, pd, hd = tangent_step(
                 model,
                 m_dot,
                 pat,

@@ -166,7 +166,8 @@ def test_section_normal_smooth_through_a_hairpin_fold():
     O(motion / |x_+ - x_-|): a 1 um motion of a neighbour of the tip of a hairpin closed to
     5 um (as measured in the coupled collapse) turns the old central-tangent normal by about
     ten degrees."""
-    from jaximplode.shell.model import _cross, _safe_norm, _section_normal
+    from jaximplode.shell.model import section_normal
+    from jaximplode.shell.vectors import cross, safe_norm
 
     x = _hairpin(5e-6)
     tz = jnp.zeros_like(x).at[:, 2].set(1.0)
@@ -174,8 +175,8 @@ def test_section_normal_smooth_through_a_hairpin_fold():
 
     def normals(y):
         yp, ym = jnp.roll(y, -1, 0), jnp.roll(y, 1, 0)
-        old = _cross(yp - ym, tz)
-        return _section_normal(y, yp, ym, tz)[0], (old / _safe_norm(old)[:, None])[0]
+        old = cross(yp - ym, tz)
+        return section_normal(y, yp, ym, tz)[0], (old / safe_norm(old)[:, None])[0]
 
     (n0, o0), (n1, o1) = normals(x), normals(x + dx)
     turn_new = float(jnp.arccos(jnp.clip(jnp.dot(n0, n1), -1, 1)))

@@ -25,7 +25,7 @@ from jaximplode.shell import (
     make_cylinder,
     predict_collapse_static,
 )
-from jaximplode.shell import static as S
+from jaximplode.shell.colouring import jacobian_pattern
 from jaximplode.shell.dynamics import PressureRamp, init_state, step
 
 ELASTIC = J2PlaneStress(68.9e9, 0.33, 2700.0, 276e6, 1e9, elastic=True)
@@ -96,7 +96,7 @@ def test_static_path_with_rigid_caps_amplifies_its_own_buckling_mode():
     p_f, n_f, _ = linear_buckling(_tube("free"))
     print(f"linear buckling: rigid caps {p_r:.5e} Pa (n = {n_r}), free caps {p_f:.5e} (n = {n_f})")
     assert p_r > 1.2 * p_f
-    pat = S._pattern_cached(rigid)
+    pat = jacobian_pattern(rigid)
     assert pat.n_red == pat.n_free - 2 * (rigid.n_theta - 1)
 
     a0 = 1e-4 * R

@@ -16,12 +16,13 @@ from jaximplode.shell import (
     J2PlaneStress,
     StaticSettings,
     aluminium_6061_t6,
+    colouring,
     make_cylinder,
     make_ring,
+    newton,
     predict_collapse_static,
     ring_buckling_pressure,
 )
-from jaximplode.shell import static as S
 from jaximplode.shell.material import PlasticState
 
 MAT = aluminium_6061_t6()
@@ -75,13 +76,13 @@ def test_coloured_jacobian_equals_dense(model):
     forward-mode Jacobian (``T`` ties a rigid cap's ring into one unknown), off the
     rigid-body modes. 32 nodes round take 6 colours (no two within 4 steps alike), 16 take
     6, 20 take 5."""
-    pat = S._pattern_cached(model)
+    pat = colouring.jacobian_pattern(model)
     x = model.X + 2e-4 * jax.random.normal(jax.random.PRNGKey(0), model.X.shape) * model.free
     hist = PlasticState.zeros(model.X.shape[:2] + (4, 5), x.dtype)
     p = jnp.asarray(3e6)
-    A = jax.jit(lambda y: S._bordered(model, pat, y, p, hist)[0])(x)
+    A = jax.jit(lambda y: newton.bordered_matrix(model, pat, y, p, hist)[0])(x)
     n = pat.n_red
-    _, n_colours, _ = S.colour_pattern(model.n_theta, model.n_z)
+    _, n_colours, _ = colouring.colour_pattern(model.n_theta, model.n_z)
     assert pat.tangents.shape[0] == 3 * n_colours
     if model.n_z > 1:
         assert n_colours == {16: 30, 20: 25, 32: 30}[model.n_theta]
@@ -90,7 +91,7 @@ def test_coloured_jacobian_equals_dense(model):
 
     def res(y):
         V = model.volume(y)
-        return S._forces_local(model, y, p, model.gas_pressure_at(V), hist)[0].reshape(-1)
+        return newton.out_of_balance(model, y, p, model.gas_pressure_at(V), hist)[0].reshape(-1)
 
     Jd = np.asarray(jax.jit(jax.jacfwd(res))(x).reshape(x.size, x.size))[
         np.ix_(pat.free_idx, pat.free_idx)
@@ -98,7 +99,7 @@ def test_coloured_jacobian_equals_dense(model):
     Jd = Tm.T @ Jd @ Tm
     # the rigid-body penalty is the only difference: compare off the rigid modes
     # (on the unknowns: a tied ring moves with its cap, the mode's value there is the ring's)
-    M = np.asarray(S._rigid_modes(x, pat.rigid, pat.free_idx, x.dtype)) @ Tm / pat.counts
+    M = np.asarray(newton.rigid_modes(x, pat.rigid, pat.free_idx, x.dtype)) @ Tm / pat.counts
     Q, _ = np.linalg.qr(M.T) if M.size else (np.zeros((n, 0)), None)
     P = np.eye(n) - Q @ Q.T
     err = np.abs(P @ (np.asarray(A[:n, :n]) - Jd) @ P).max() / np.abs(Jd).max()
@@ -179,7 +180,7 @@ def test_ring_collapse_gradients_by_direct_differentiation_match_finite_differen
     """d p_c / d (thickness, E, ovality) of the elastic-plastic ring (a smooth pressure
     maximum) by direct differentiation along the static path, against central differences
     of the whole predictor on the same increments (float64)."""
-    from jaximplode.shell.collapse import _reference_pressure
+    from jaximplode.shell.collapse import reference_pressure
 
     R, st = 0.02, StaticSettings(drop=0.99)
 
@@ -189,7 +190,7 @@ def test_ring_collapse_gradients_by_direct_differentiation_match_finite_differen
 
     q0 = np.asarray([0.001, 68.9e9, 0.005])
     model, lin = jax.linearize(ring, jnp.asarray(q0))
-    p_ref = _reference_pressure(model)
+    p_ref = reference_pressure(model)
     res = predict_collapse_static(
         model, linear=False, settings=st, tangents=[lin(jnp.eye(3)[i]) for i in range(3)]
     )
