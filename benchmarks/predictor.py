@@ -88,7 +88,7 @@ def main():
     finally:
         S.newton_iteration = newton_iteration
 
-    with IK._x64(case):
+    with SC.x64_context(case):
         model = SC.build_model(case, contact=False)
         pat = colouring.jacobian_pattern(model)
         sp = r.state_at_peak

@@ -89,9 +89,9 @@ def throughput(n_theta, n_z, dtype, steps, repeats):
 
 def specimen_collapse():
     from jaximplode.cases.registry import CASES, KINDS
-    from jaximplode.cases.shell_cases import _with
+    from jaximplode.cases.shell_cases import with_overrides
 
-    case = _with(CASES["specimen"].overrides)
+    case = with_overrides(CASES["specimen"].overrides)
     t0 = time.perf_counter()
     out = KINDS["shell"].collapse(case)
     out["wall_time_total_s"] = time.perf_counter() - t0

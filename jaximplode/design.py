@@ -29,7 +29,7 @@ constructor, so that shapes and step counts are static):
 
 Gradients are verified against central finite differences in float64
 (``tests/coupling/test_gradients.py``, forward mode, within 10 %); float32 traced runs skip
-the float32 reference split of the shell's start (``implosion_kind._float32_reference``,
+the float32 reference split of the shell's start (that of ``implosion_kind.build_coupled``,
 host-side only), so their start carries a membrane-strain error of order 1e-5.
 
 Reverse mode (``jax.grad``): the predictor's ramp and the coupled steps both run as outer
@@ -133,10 +133,10 @@ class ImplosionDesign:
             raise InputError("t_end", t_end, "> 0 s")
         if n_steps is not None and not (isinstance(n_steps, int) and n_steps >= 1):
             raise InputError("n_steps", n_steps, "an integer >= 1")
-        with IK._x64(case):
+        with SC.x64_context(case):
             pred = IK.predict(case, method="dynamic")
             model = SC.build_model(case, contact=False)
-            rs = ramp_settings(model, **IK._ramp(case))
+            rs = ramp_settings(model, **SC.ramp_options(case))
             n_pred = int(pred.steps)
             # the nominal build's own sub-step count (implosion_kind.build_coupled, with the
             # case's contact), times the margin unless the case sets it: a static count

@@ -86,7 +86,7 @@ class Discretisation:
             case = full
 
         st, g, num, cp = case["setup"], case["grid"], case["numerics"], case["coupling"]
-        R, t, L, Ro = IK._shell_geometry(case)
+        R, t, L, Ro = IK.shell_geometry(case)
         h = IK.cell_size(case)
         ratio = float(g["ratio"])
         mesh = case["mesh"]
@@ -100,10 +100,10 @@ class Discretisation:
             top = float(st["confinement_length"]) + float(st.get("end_correction", 0.0))
             zr = min(zb + float(g["refined_length"]), top)
             r_cells = (max(1, int(round(Rc / h))),)
-            z_cells = tuple(IK._segments([za, L, zr - zb], h))
+            z_cells = tuple(IK.segment_cells([za, L, zr - zb], h))
             graded_z = top > zr + 1e-12
             if graded_z:
-                z_cells = z_cells + (IK._graded_cells(top - zr, h, ratio),)
+                z_cells = z_cells + (IK.graded_cells(top - zr, h, ratio),)
             graded_r = False
         else:
             Rd, H = float(st["domain_radius"]), float(st["domain_half_length"])
@@ -112,12 +112,12 @@ class Discretisation:
             r_cells = (max(1, int(round(r1 / h))),)
             graded_r = Rd > r1 + 1e-12
             if graded_r:
-                r_cells = r_cells + (IK._graded_cells(Rd - r1, h, ratio),)
+                r_cells = r_cells + (IK.graded_cells(Rd - r1, h, ratio),)
             z1 = min(H, zb + float(g["refined_length"]))
-            z_cells = tuple(IK._segments([z1 - zb, L, z1 - zb], h))
+            z_cells = tuple(IK.segment_cells([z1 - zb, L, z1 - zb], h))
             graded_z = H > z1 + 1e-12
             if graded_z:
-                n = IK._graded_cells(H - z1, h, ratio)
+                n = IK.graded_cells(H - z1, h, ratio)
                 z_cells = (n,) + z_cells + (n,)
         riemann = num["riemann"]
         if riemann == "auto":
@@ -127,7 +127,7 @@ class Discretisation:
             n_theta=int(mesh["n_theta"]),
             n_z=int(mesh["n_z"]),
             n_zeta=int(mesh.get("n_zeta", 5)),
-            modes=tuple((n, m) for n, m, _, _ in SC._modes(case)),
+            modes=tuple((n, m) for n, m, _, _ in SC.imperfection_modes(case)),
             end_axial=str(case["ends"]["condition"]),
             end_rotation=str(case["ends"].get("rotation", "pinned")),
             rate_dependent=mat["cowper_symonds_C"] > 0,

@@ -134,10 +134,10 @@ def _steps(t_end: float, dt: float, max_steps: int) -> int:
 
 
 def _fluid(case, itemsize):
-    from .cases.fluid_kind import _grid_axes, _scaled_cells
+    from .cases.fluid_kind import grid_axes, scaled_cells
 
-    geom, names = _grid_axes(case)
-    cells = _scaled_cells(case, names)
+    geom, names = grid_axes(case)
+    cells = scaled_cells(case, names)
     per_axis = [sum(cells[a]) for a in names]
     ncells = math.prod(per_axis)
     nm, nd = len(case["materials"]), len(names)

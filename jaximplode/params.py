@@ -162,7 +162,7 @@ class Params(eqx.Module):
         a = lambda v: np.asarray(v, np.float64)
         tb, imp, st, ld = full["tube"], full["imperfections"], full["setup"], full["loading"]
         mat = SC.resolved_material(full)
-        modes = SC._modes(full)
+        modes = SC.imperfection_modes(full)
         water = build_material("water", full["water"])
         water = jax.tree.map(lambda v: a(v) if eqx.is_inexact_array(v) else v, water)
         sensors = IK.sensor_table(full) if "setup" in case else {}

@@ -54,9 +54,9 @@ def _index_nodes(disc):
 
 
 def _water_at(water, p):
-    from ..cases.implosion_kind import _water_density_at
+    from ..cases.implosion_kind import water_density_at
 
-    return _water_density_at(water, p)
+    return water_density_at(water, p)
 
 
 def coupled_solver(

@@ -9,9 +9,9 @@ SPECIMEN_TUBE = {"outer_diameter": 0.0381, "thickness": 0.00087, "length": 0.302
 MEASURED = {"ovality": 1.0e-4, "eccentricity": 0.0253}
 # CASES.md section 3: the specimen's press-fitted end caps, "treat as rigid caps". The
 # parametric configurations (section 4, silent on the caps) keep the default "free" end
-# rings: with rigid caps the short tubes fold axially and the walls pass through each other
-# (Al_150_2: air mass +57 %, energy residual 9.9 %, README), which the per-section
-# self-contact cannot stop
+# rings: with rigid caps the short tubes fold axially and the walls pass through each other,
+# which the per-section self-contact cannot stop (Al_150_2 with rigid caps:
+# docs/validation.md, "Float32 and a crushed short tube")
 RIGID_CAPS = {"condition": "rigid"}
 
 register_case(
@@ -63,7 +63,7 @@ register_case(
             "setup": {"kind": "semi-confined", "confinement_inner_diameter": 0.178},
             "calibration": {"target_collapse_pressure": 3.59e6},
             # the collapse starts at about 2.6 ms and its first water-hammer peak arrives
-            # at 6.5 ms at sensor 2 (README)
+            # at 6.5 ms at sensor 2 (docs/validation.md, "The validation experiment, two runs")
             "run": {"t_end": 0.008, "snapshots": 8},
         },
     )
@@ -94,8 +94,8 @@ for _mat, _name in (("Al", "Al6061-T6"), ("Ti", "Ti-6Al-4V")):
                         # L/D = 2 folds axially, concertina-like, and its walls meet across
                         # node rows, which the per-section contact cannot see: without the
                         # between-rows contact their walls passed through each other (120 to
-                        # 218 crossings, enclosed air mass +11 % to +114 %; README, "The
-                        # parametric study"). L/D = 5 collapses flat within sections
+                        # 218 crossings, enclosed air mass +11 % to +114 %; docs/validation.md,
+                        # "The parametric study"). L/D = 5 collapses flat within sections
                         **({"shell_contact": {"rows": True}} if _ld == 2 else {}),
                     },
                 )

@@ -76,7 +76,7 @@ def load(case, *sets: str, dtype: str | None = None) -> Loaded:
     sp, p_hold = pred.state_at_peak, float(pred.collapse_pressure_absolute)
     disc = Discretisation.from_case(c, dtype)
     if disc.shell_substeps <= 0:
-        with IK._x64(c):
+        with IK.x64_context(c):
             cs = IK.build_coupled(c, dtype, sp.x, sp.hist, p_hold)[0]
         disc = disc.with_substeps(int(cs.n_sub))
     params = Params.from_case(c).astype(dtype)

@@ -104,13 +104,17 @@ def resolved_material(case) -> dict:
     return out
 
 
-def _geometry(case):
+def tube_geometry(case):
+    """``(R, t, L)`` (m) of the case's tube: its mid-surface radius (the outer diameter
+    less the wall, halved), wall thickness and length."""
     t = float(case["tube"]["thickness"])
     D = float(case["tube"]["outer_diameter"])
     return (D - t) / 2.0, t, float(case["tube"]["length"])
 
 
-def _modes(case):
+def imperfection_modes(case):
+    """The case's Fourier imperfection modes as ``(n, m, amplitude (m), phase (rad))``
+    tuples, checked (an `InputError` naming the mode's table)."""
     out = []
     for i, md in enumerate(case["imperfections"].get("modes", []) or []):
         try:
@@ -157,7 +161,7 @@ def validate(case: dict) -> None:
     finite_tree(case)
     for p in ("tube.thickness", "tube.outer_diameter", "tube.length"):
         _check_positive(case, p)
-    R, t, L = _geometry(case)
+    R, t, L = tube_geometry(case)
     D = float(case["tube"]["outer_diameter"])
     if R <= t / 2:
         raise InputError(
@@ -219,7 +223,7 @@ def validate(case: dict) -> None:
         raise InputError("imperfections.ovality", ov, "a value in [0, 1)")
     if not (0.0 <= ecc < 1.0):
         raise InputError("imperfections.eccentricity", ecc, "a value in [0, 1)")
-    modes = _modes(case)
+    modes = imperfection_modes(case)
     for i, (n, m, _, _) in enumerate(modes):
         if n < 0 or m < 0:
             raise InputError(f"imperfections.modes[{i}]", imp["modes"][i], "n >= 0 and m >= 0")
@@ -318,7 +322,7 @@ def build_model(
     import dataclasses
 
     from jaximplode.builders import shell_model
-    from jaximplode.cases.implosion_kind import with_design
+    from jaximplode.cases.implosion.build import with_design
     from jaximplode.discretisation import Discretisation
     from jaximplode.params import Params
 
@@ -348,7 +352,7 @@ def collapse(case: dict) -> dict:
     with ctx:
         model = build_model(case)
         res = predict(model, case, linear=bool(case["solver"]["linear_buckling"]))
-    R, t, L = _geometry(case)
+    R, t, L = tube_geometry(case)
     mat = resolved_material(case)
     p_vm, n_vm = von_mises_minimum(mat["E"], mat["nu"], R, t, L)
     h = res.history
@@ -405,6 +409,14 @@ def predict(model, case, *, linear=False):
     )
 
 
+def x64_context(case):
+    """``jax.enable_x64(True)`` for a case whose ``solver.dtype`` is float64, else a
+    context that does nothing."""
+    import jax
+
+    return jax.enable_x64(True) if case["solver"]["dtype"] == "float64" else _nullcontext()
+
+
 class _nullcontext:
     def __enter__(self):
         return None
@@ -413,7 +425,9 @@ class _nullcontext:
         return False
 
 
-def _with(overrides: dict) -> dict:
+def with_overrides(overrides: dict) -> dict:
+    """A shell case: :data:`SHELL_DEFAULTS` with `overrides` (a section's table updated,
+    any other value replaced)."""
     out = copy.deepcopy(SHELL_DEFAULTS)
     for sec, vals in overrides.items():
         if isinstance(vals, dict):

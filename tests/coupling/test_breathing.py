@@ -116,12 +116,14 @@ def between_release_planes(case, x0, hist0):
     makes them, 2.5 mm cells along z), its end planes reservoirs at the ambient pressure."""
     import equinox as eqx
 
+    from jaximplode.cases.implosion import build
     from jaximplode.fluid import boundary as B
 
     rn, _, za, zb = IK.fluid_nodes(case)
     nodes = (rn, np.linspace(za, zb, int(round((zb - za) / 0.0025)) + 1), za, zb)
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(IK, "_fluid_nodes", lambda c: nodes)
+        # the nodes that build_coupled hands to the builder
+        mp.setattr(build, "fluid_nodes", lambda c: nodes)
         cs, st, sens = IK.build_coupled(case, "float64", x0, hist0, 1.0e5)
     res = B.Reservoir(p_res=1.0e5)
     cs = eqx.tree_at(lambda c: c.fluid.boundaries, cs, (cs.fluid.boundaries[0], (res, res)))
@@ -135,7 +137,7 @@ def breathing():
     IK.validate(case)
     model = SC.build_model(case, contact=False)
     hist0 = PlasticState.zeros(model.X.shape[:2] + (4, model.zeta.shape[0]), model.X.dtype)
-    R, t, L, Ro = IK._shell_geometry(case)
+    R, t, L, Ro = IK.shell_geometry(case)
     # the shell displaced in the first axial breathing mode, 5 um at mid-length
     th = jnp.arctan2(model.X[..., 1], model.X[..., 0])
     e_r = jnp.stack([jnp.cos(th), jnp.sin(th), jnp.zeros_like(th)], axis=-1)
@@ -169,7 +171,7 @@ def breathing_frequencies(breathing, cs=None, st=None, sens=None, coupled=True):
         ts.append(float(s.t))
         vs.append(float(np.mean(np.sum(np.asarray(s.v)[:, k] * e_r[:, k], axis=-1))))
     w0, n0 = _frequency(np.array(ts), np.array(vs))
-    R, t, L, Ro = IK._shell_geometry(case)
+    R, t, L, Ro = IK.shell_geometry(case)
     m_s = float(model.material.rho) * t
     w_an = _analytical(w0, m_s, R, None, L)
     if not coupled:
@@ -188,7 +190,7 @@ def breathing_frequencies(breathing, cs=None, st=None, sens=None, coupled=True):
 
 def test_breathing_frequency_matches_the_fluid_loaded_analytical_value(breathing):
     case = breathing[0]
-    R, t, L, Ro = IK._shell_geometry(case)
+    R, t, L, Ro = IK.shell_geometry(case)
     w0, w_an, w, n = breathing_frequencies(breathing)
     print(
         f"\nbreathing (E = 1 GPa tube, R = {R * 1e3:.2f} mm, L = {L} m, between "

@@ -380,3 +380,25 @@ def test_a_loading_that_cannot_collapse_ends_no_collapse_and_is_saved(tmp_path):
     with h5py.File(path, "r") as f:
         assert f.attrs["status"] == "no-collapse"
         assert f["sensors/sensor2/pressure"].shape[0] == out.time.shape[0] > 10
+
+
+def test_a_run_stopped_by_its_step_limit_says_so():
+    """A coupled run that reaches ``run.max_steps`` before ``run.t_end`` is neither done nor
+    unphysical: its status is ``max-steps`` and its diagnosis names the step and the time
+    reached (the limit is checked between blocks of ``numerics.block_steps`` steps). The
+    no-collapse case above with a limit of 100 steps."""
+    keep = ("run.t_end", "loading.trigger_overpressure")
+    sets = tuple(s for s in SETS if not s.startswith(keep))
+    case = implosion_case(
+        "experiment",
+        *sets,
+        *FREE_RINGS,
+        "loading.trigger_overpressure=0",
+        "run.t_end=0.0004",
+        "run.max_steps=100",
+    )
+    out = IK.run(case, dtype="float64")
+    assert out.status == "max-steps"
+    assert "max_steps reached" in out.diagnosis and "at step" in out.diagnosis
+    assert 100 <= out.summary["steps"] < 100 + int(case["numerics"]["block_steps"])
+    assert out.summary["final_time"] < 0.0004

@@ -40,7 +40,7 @@ def test_short_tube_collapses_in_three_lobes():
     case = implosion_case("Ti_150_2", *SETS)
     out = IK.run(case, dtype="float64")
     s = out.summary
-    R, t, L, _ = IK._shell_geometry(case)
+    R, t, L, _ = IK.shell_geometry(case)
     p_vm, n_vm = von_mises_minimum(114e9, 0.33, R, t, L)  # Ti-6Al-4V, CASES.md
     r_min = float(np.min(out.totals["r_min"]))
     print(

@@ -53,7 +53,7 @@ def _build(sets, x0_of=None, closed=False):
     IK.validate(case)
     model = SC.build_model(case, contact=False)
     hist0 = PlasticState.zeros(model.X.shape[:2] + (4, model.zeta.shape[0]), model.X.dtype)
-    R, t, L, Ro = IK._shell_geometry(case)
+    R, t, L, Ro = IK.shell_geometry(case)
     x0 = model.X if x0_of is None else x0_of(model, L)
     cs, st, sens = IK.build_coupled(case, "float64", x0, hist0, 1.0e5)
     if closed:
@@ -153,7 +153,7 @@ def lobe_frequencies(n_sectors=16, E=7.0e10, n=2, periods=2.2, block=20):
     sets = tuple(s for s in SETS if not s.startswith("material.E=")) + (f"material.E={E}",)
     case = implosion_case("experiment", *sets)
     model = SC.build_model(case, contact=False)
-    R, t, L, Ro = IK._shell_geometry(case)
+    R, t, L, Ro = IK.shell_geometry(case)
     x0 = _lobed_start(model, L, n, 2e-5)
     hist0 = PlasticState.zeros(model.X.shape[:2] + (4, model.zeta.shape[0]), model.X.dtype)
     cs_b, st_b, sens = between_release_planes(case, x0, hist0)

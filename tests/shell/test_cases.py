@@ -5,7 +5,7 @@ import copy
 import pytest
 
 from jaximplode.cases.registry import CASES, KINDS
-from jaximplode.cases.shell_cases import SHELL_DEFAULTS, _with, build_model, validate
+from jaximplode.cases.shell_cases import SHELL_DEFAULTS, build_model, validate, with_overrides
 from jaximplode.errors import InputError
 
 
@@ -19,7 +19,7 @@ def _case(**sections):
 def test_registered():
     assert "shell" in KINDS and KINDS["shell"].collapse is not None
     assert CASES["specimen"].kind == "shell"
-    spec = _with(CASES["specimen"].overrides)
+    spec = with_overrides(CASES["specimen"].overrides)
     validate(spec)
     assert spec["imperfections"]["eccentricity"] == 0.0253
     m = build_model(spec)

@@ -186,7 +186,7 @@ def test_plastic_short_tube_collapse_closes_its_energy_balance(ends):
     assert rel < 0.01
     if ends == "free":
         # the short tube crushes in a higher mode than the specimen's n = 2 (the shell alone
-        # in vacuum; the coupled Al_150_2 run's final section counts 2, see the README).
+        # in vacuum; docs/method/coupling.md, "Short tubes: shortening and lobe count").
         # With rigid caps this sudden 1.1 x load crushes the mid-section in n = 2 (measured
         # 2026-12-14), so no lobe count is claimed for it here.
         assert lobe_count(m, s.x) >= 3
@@ -226,9 +226,9 @@ def test_specimen_predictor(ends):
     theory) the specimen collapses near von Mises' 2.1 MPa; with rigid caps (the specimen
     case's, CASES.md) higher, at its own linear buckling pressure (ovality 0.01 %)."""
     from jaximplode.cases.registry import CASES, KINDS
-    from jaximplode.cases.shell_cases import _with
+    from jaximplode.cases.shell_cases import with_overrides
 
-    case = _with(CASES["specimen"].overrides)
+    case = with_overrides(CASES["specimen"].overrides)
     case["ends"]["condition"] = ends
     out = KINDS["shell"].collapse(case)
     print(out)
