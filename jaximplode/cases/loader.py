@@ -42,13 +42,13 @@ class Loaded(NamedTuple):
     case: dict  # the resolved case (calibrated thickness in place)
 
 
-def load(case, *sets: str, dtype: str | None = None) -> Loaded:
+def load(case, *sets: str, dtype: str = "float32") -> Loaded:
     """``(system, state0, params, disc, case)`` of an ``implosion`` case.
 
     **Arguments:** `case`: a built-in name (``jaximplode cases``), a TOML path or a case
-    dict; `sets`: ``"KEY=VALUE"`` overrides as ``--set`` takes them; `dtype`: ``"float32"``
-    or ``"float64"`` (x64 enabled), default the case's ``solver.dtype`` for float64 runs
-    and float32 otherwise, as ``jaximplode run`` does.
+    dict; `sets`: ``"KEY=VALUE"`` overrides as ``--set`` takes them; `dtype`: the coupled
+    run's ``"float32"`` (default, as ``jaximplode run``) or ``"float64"`` (x64 enabled).
+    The predictor runs in the case's ``solver.dtype``, as in ``jaximplode run``.
     """
     from ..config import apply_overrides, check_unknown_keys, get_kind, load_case
     from ..discretisation import Discretisation
@@ -63,7 +63,6 @@ def load(case, *sets: str, dtype: str | None = None) -> Loaded:
         raise InputError("kind", kind.name, '"implosion" (load builds the coupled run)')
     check_unknown_keys(c, kind)
     IK.validate(c)
-    dtype = dtype or ("float64" if c["solver"]["dtype"] == "float64" else "float32")
     if dtype not in ("float32", "float64"):
         raise InputError("dtype", dtype, '"float32" or "float64"')
     if dtype == "float64" and not jax.config.jax_enable_x64:
