@@ -193,11 +193,11 @@ class ImplosionDesign:
         """The shell alone on its volume-controlled ramp: ``(model, state)``, the state
         holding the peak-load equilibrium (``x_peak``, ``hist_peak``, ``p_peak``)."""
         from .builders import shell_model
-        from .shell.collapse import _load
+        from .shell.collapse import ramp_load
         from .shell.dynamics import init_state, simulate
 
         model = shell_model(self.params(design), self.disc, contact=False)
-        load = _load(model, self.ramp)
+        load = ramp_load(model, self.ramp)
         dt, damp = (jnp.asarray(v, model.X.dtype) for v in (self.ramp.dt, self.ramp.damping))
         s0 = init_state(model, load, dt=self.ramp.dt)
         s, _ = simulate(

@@ -160,7 +160,9 @@ def ramp_settings(
     )
 
 
-def _load(model: ShellModel, rs: RampSettings):
+def ramp_load(model: ShellModel, rs: RampSettings) -> VolumeControl:
+    """The predictor's volume-controlled load of `model` for the ramp `rs` (the pressure,
+    Pa, follows the enclosed volume's deficit from the gas's initial state)."""
     dtype = model.X.dtype
     f = lambda v: jnp.asarray(v, dtype)
     return VolumeControl(
@@ -177,7 +179,7 @@ def peak_pressure(model: ShellModel, rs: RampSettings, n_steps: int):
     """Differentiable collapse pressure: the largest external overpressure (Pa, relative to
     the initial gas pressure) over a fixed `n_steps` volume-controlled run. Use forward mode
     (``jax.jvp``/``jax.jacfwd``) for its gradient; the ramp settings `rs` are held fixed."""
-    load = _load(model, rs)
+    load = ramp_load(model, rs)
     s0 = init_state(model, load, dt=rs.dt)
     # dt and damping as arrays: traced, so runs of the same shapes share one compile
     dt, damp = (jnp.asarray(v, model.X.dtype) for v in (rs.dt, rs.damping))
@@ -241,7 +243,7 @@ def predict_collapse(
     t0 = time.perf_counter()
     rs = ramp_settings(model, p_ref=p_ref, **(ramp or {}))
     if start is None:
-        load = _load(model, rs)
+        load = ramp_load(model, rs)
         s = init_state(model, load, dt=rs.dt)
     else:
         x0, h0, p_start = start
