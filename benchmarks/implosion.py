@@ -86,14 +86,14 @@ def parts(case, dtype, n=20, t_at=0.0):
     @eqx.filter_jit
     def fluid_only(cs, U):
         def body(U, _):
-            return cs._advance_fluid(U, t, R, R, jnp.zeros_like(R), dt)[0], None
+            return cs.advance_fluid(U, t, R, R, jnp.zeros_like(R), dt)[0], None
 
         return jax.lax.scan(body, U, None, length=n)[0]
 
     @eqx.filter_jit
     def shell_only(cs, s):
         def body(c, _):
-            return cs._advance_shell(c[0], J, Z, dt, c[1]), None
+            return cs.advance_shell(c[0], J, Z, dt, c[1]), None
 
         return jax.lax.scan(body, (s, st.x_lo), None, length=n)[0][0]
 

@@ -7,7 +7,8 @@ sensor 2's cavitation trough (the minimum between the collapse onset and the fir
 its first overpressure peak (the run's maximum) and the peak's time, the peak fluid speed,
 the largest fluid kinetic energy and the shell's strain energy (elastic + plastic work) at
 the end, and the collapse mode (the predictor's lobes, the mid-section's at the collapse
-onset and the last snapshot's). It adds the checks the README quotes for the coupled runs:
+onset and the last snapshot's). It adds the checks ``docs/validation.md`` quotes for the
+coupled runs:
 the energy balance's largest residual over the loading work (``energy_ledger.residual``),
 the enclosed air's mass change, the wall crossings, the leakage and the shortening, and the
 process's wall time and peak resident memory (``os.wait4``).
@@ -42,7 +43,7 @@ NAMES = [f"{m}_{d}_{ld}" for m in ("Al", "Ti") for d in (150, 250) for ld in (2,
 
 
 def measure(path):
-    """CASES.md section 4's quantities and the README's checks from one results file: the
+    """CASES.md section 4's quantities and docs/validation.md's checks from one results file: the
     validation study's (onset, trough, first peak, rise, energy residual, ...) and more."""
     from jaximplode.io import read_results
 

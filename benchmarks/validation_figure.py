@@ -1,4 +1,4 @@
-r"""The README's figure of the validation experiment (CASES.md section 3): runs (i) and (ii).
+r"""The validation experiment's figure in docs/validation.md (CASES.md section 3): runs (i), (ii).
 
 Reads two finished ``results.h5`` files, (i) ``jaximplode run experiment`` (the specimen
 as stated) and (ii) the calibrated run (``python benchmarks/validation_study.py --only
@@ -6,11 +6,11 @@ h10``, or ``jaximplode run experiment-calibrated``), and draws:
 
 - sensor 2 against the time from the start of the dynamic run, both runs, with each run's
   collapse onset, cavitation trough and first water-hammer peak marked (the markers of
-  ``validation_study.measure``, the numbers the README tables quote);
+  ``validation_study.measure``, the numbers the tables of docs/validation.md quote);
 - (ii)'s sensor 2 against the time from its collapse onset, with the measurement of
   CASES.md: the first peak's window (2.5 to 4 ms) and its 8.52 MPa, drawn twice, once read
   as an absolute pressure and once as a rise above the hydrostatic start (the gauge question
-  at the end of the README's validation section). Nothing is fitted or shifted;
+  in docs/validation.md). Nothing is fitted or shifted;
 - (ii)'s energies: the loading's work, the water's kinetic energy, the shell's plastic work
   and strain energy, the air's internal energy change, and the balance's residual
   (``energy_ledger.residual``).

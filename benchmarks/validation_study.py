@@ -1,4 +1,4 @@
-"""Mesh and CFL study of the calibrated validation experiment (run (ii) of the README).
+"""Mesh and CFL study of the calibrated validation experiment (run (ii) of ``docs/validation.md``).
 
 Each configuration is one ``jaximplode run experiment`` with the fitted wall thickness set
 directly (the simulator's own calibration, ``jaximplode run experiment-calibrated``, fits

@@ -2,7 +2,6 @@
 
 from .added_mass import AddedMass
 from .caps import CapColumns
-from .coupled import CoupledSolver, CoupledState, advance, column_maps, station_areas
 from .embedded import (
     ColumnBody,
     EmbeddedGeometry,
@@ -12,7 +11,11 @@ from .embedded import (
     polar_geometry,
     wall_pressure,
 )
+from .scan import advance
 from .sectors import equivalent_radii, sector_areas
+from .solver import CoupledSolver
+from .state import CoupledState
+from .stations import column_maps, station_areas
 
 __all__ = [
     "AddedMass",

@@ -2,12 +2,13 @@
 
 The fluid sees the body as one cylinder per axial column, ``A_j = sum_k W[j, k] A_k`` from
 the shell's row areas at the rows' *reference* stations (:func:`~jaximplode.coupling.
-coupled.column_maps`), and the caps stay on the fluid nodes where they start. When the
+stations.column_maps`), and the caps stay on the fluid nodes where they start. When the
 shell moves axially, a segment between two node rows stretches or shortens, and a cap that
 moves by ``e`` changes the body's volume by ``-A_c e`` (``A_c`` the cap's area). That has to
-reach the fluid, or the caps' end load does work the water never gives: until 2026-12-14
-the caps took ``p A / 3`` through their fan volumes and the fluid saw nothing (8.5 % of the
-work of ``Al_150_2``, which shortens by half as it collapses, on the code of that day).
+reach the fluid, or the caps' end load does work the water never gives: with the caps'
+``p A / 3`` through their fan volumes (``coupling.cap_load = "fan"``) the fluid sees nothing
+of it (12.3 % of the work of ``Al_150_2``, which shortens as it collapses;
+``docs/method/coupling.md``).
 
 Here each column's area is the rows' times the *axial stretch* of the shell there:
 ``A_j = (W A)_j  sum_k S[j, k] l_k(x) / l_k``, with ``l_k`` the length of segment ``k``
@@ -25,16 +26,16 @@ and ``S[j, k]`` the fraction of column ``j`` that segment ``k`` covers at the re
   while the end segment is round), shared equally by the end ring's nodes;
 - the fluid's wall velocity carries the axial motion (its area rate), and the shell's
   implicit impedance takes the rows' axial rates as ``n_z`` more generalised rates
-  (``coupled.shell_substep``); no column's area goes to zero unless a segment is crushed
-  axially to nothing.
+  (:func:`~jaximplode.coupling.substep.shell_substep`); no column's area goes to zero
+  unless a segment is crushed axially to nothing.
 
-An earlier form of this (2026-12-14, d86c3e4) took the caps' swept volume out of the end
-columns, column by column: a column swept by a cap shrank to a zero radius, a fictitious
-implosion of the end columns, whose timing made float32 and float64 part by 1.15 % in the
-validation peak. What neither models is the water's axial flow onto a moving cap: it comes
-in radially to the columns whose areas change. The embedded boundary's axially moving cap
+Taking the caps' swept volume out of the end columns instead, column by column, would
+shrink a column swept by a cap to a zero radius, a fictitious implosion of the end columns
+(measured: its timing made float32 and float64 part by 1.15 % in the validation peak).
+What neither models is the water's axial flow onto a moving cap: it comes in radially to the
+columns whose areas change. The embedded boundary's axially moving cap
 walls (:class:`~jaximplode.coupling.embedded.ColumnBody`) are the geometric model for that;
-the coupling on them is not finished (README, "Verification (coupling)").
+the coupling on them is not finished (``docs/verification.md``, "The coupling").
 """
 
 from __future__ import annotations

@@ -13,18 +13,17 @@ The end caps as in mode (b) (:mod:`~jaximplode.coupling.caps`, ``coupling.cap_lo
 "columns"``, the default): each sector column's area is its share of the rows' sector areas
 times the shell's axial stretch there (the rows' mean axial positions, one factor for all
 sectors), so the water sees the caps' and the segments' axial motion and the caps take the
-full end load ``p A`` of their end columns, work-conjugate. Without it (``"fan"``, and mode
-(a) before 2026-12-14, session 15) the caps took ``p A / 3`` on their fan volumes and the
-water did not see the shell's axial motion: the breathing tube of
-``tests/coupling/test_breathing.py`` then rang with a second oscillation that did not decay,
-and its zero-crossing frequency read 1.056 of the analytical value (1.010 with the caps;
-README, section "Mode (a)").
+full end load ``p A`` of their end columns, work-conjugate. Without it (``"fan"``) the caps
+take ``p A / 3`` on their fan volumes and the water does not see the shell's axial motion:
+the breathing tube of ``tests/coupling/test_breathing.py`` then rings with a second
+oscillation that does not decay, and its zero-crossing frequency reads 1.056 of the
+analytical value (1.010 with the caps; ``docs/method/mode-a.md``, "The breathing trace").
 
 The fluid's scheme (set by :func:`to_polar`): :class:`~jaximplode.fluid.riemann.JumpScaledHLLC`
 and the ``"flux"`` wall model of :func:`~jaximplode.coupling.embedded.embedded_rhs`, without
 which the water's lobe added mass came out 12-42 % high (HLLC's ``rho c du/2`` dissipation
 and the wall penalty on the near field's decay, both weighted by 1/kR at a low Helmholtz
-number; README section "Mode (a)").
+number; ``docs/method/mode-a.md``, "Why that scheme: the lobe added mass").
 
 Coupling in time: the shell's sub-steps take explicitly the wall pressure each sector's
 fluid took in the last step (stage-weighted, ``CoupledState.p_wall``); with the plain
@@ -36,9 +35,8 @@ specimen); its limit in wall contact, where mode (b)'s implicit form was needed,
 established.
 
 What mode (a) does not do yet: the elastic confinement, the float32 reference split of the
-shell's start, the compensated wall velocity (the sector areas' difference is taken
-directly, so float32 runs quantise it), and case-file selection; see the closing note of
-issue 4.
+shell's start and the compensated wall velocity (the sector areas' difference is taken
+directly, so float32 runs quantise it); see ``docs/method/mode-a.md``.
 """
 
 from __future__ import annotations
@@ -53,17 +51,20 @@ from ..fluid.model import FluidModel
 from ..fluid.riemann import HLLC, JumpScaledHLLC
 from ..fluid.solver import FluidSolver
 from ..grid import Grid
-from ..shell.dynamics import ShellState, _forces
+from ..shell.dynamics import AbstractLoad, ShellState, forces
 from ..shell.model import ShellModel
 from .caps import CapColumns
-from .coupled import CoupledSolver, CoupledState, area_load_force
 from .embedded import cut_state, wall_pressure
 from .sectors import equivalent_radii, sector_areas
+from .solver import CoupledSolver
+from .state import CoupledState
+from .station_load import area_load_force
+from .substep import compensated_add
 
 __all__ = ["PolarCoupledSolver", "SectorLoad", "to_polar"]
 
 
-class SectorLoad(eqx.Module):
+class SectorLoad(AbstractLoad):
     """The fluid's load on the shell in mode (a): generalized pressures `P` ``(nθ, n_z)``
     (Pa m) conjugate to the rows' sector areas, ``P_kr = sum_j W_col[j, r] dz_j p_kj``, and
     the cap pressures `p_cap` (Pa, the sector mean of the caps' columns); `p_mean` (Pa) the
@@ -107,14 +108,12 @@ def column_sector_areas(x, W, theta_nodes, caps=None):
 
 def sector_substep(model: ShellModel, s: ShellState, load, h, am, x_lo):
     """One explicit central-difference step of the shell under a :class:`SectorLoad`, with
-    the compensated position update of :func:`~jaximplode.coupling.coupled.shell_substep`."""
+    the compensated position update of :func:`~jaximplode.coupling.substep.shell_substep`."""
     vh = am.kick(s.v, s.f, h)
     dx = h * vh
-    dx_c = dx + x_lo
-    x = s.x + dx_c
-    x_lo = dx_c - (x - s.x)
+    x, x_lo = compensated_add(s.x, dx, x_lo)
     t = s.t + h
-    f, fe, hist, eps, U, Wp, Ec, V, p, phi = _forces(
+    f, fe, hist, eps, U, Wp, Ec, V, p, phi = forces(
         model, x, s.hist, s.eps, t, load, h, s.phi, x_lo
     )
     v = am.kick(vh, f, h)
@@ -131,21 +130,21 @@ def sector_substep(model: ShellModel, s: ShellState, load, h, am, x_lo):
 
 
 class PolarCoupledSolver(CoupledSolver):
-    """:class:`~jaximplode.coupling.coupled.CoupledSolver` with a 3D polar fluid (mode (a)):
+    """:class:`~jaximplode.coupling.solver.CoupledSolver` with a 3D polar fluid (mode (a)):
     column quantities are ``(nθ, nz)``; see the module docstring. Build it with
     :func:`to_polar`."""
 
-    def _sector_areas(self, x):
+    def sector_column_areas(self, x):
         """``(nθ, nz)``: the area (m^2) of each column's sector of the section (times the
         shell's axial stretch there, with `caps`)."""
         return column_sector_areas(x, self.W_col, self.fluid.grid.nodes[1], self.caps)
 
     def radii(self, x):
-        return equivalent_radii(self._sector_areas(x), self.fluid.grid.widths(1))
+        return equivalent_radii(self.sector_column_areas(x), self.fluid.grid.widths(1))
 
-    def _wall_velocity(self, x0, d, R0, R1, dt):
+    def wall_velocity(self, x0, d, R0, R1, dt):
         # the sector areas' change, directly (not compensated: see the module docstring)
-        dA = self._sector_areas(x0 + d) - self._sector_areas(x0)
+        dA = self.sector_column_areas(x0 + d) - self.sector_column_areas(x0)
         R_sum = R0 + R1
         ok = (dt > 0) & (R_sum > 0)
         dth = self.fluid.grid.widths(1)[:, None]
@@ -180,7 +179,7 @@ class PolarCoupledSolver(CoupledSolver):
         p_cap = jnp.stack([jnp.mean(p_col[:, first]), jnp.mean(p_col[:, last])])
         return SectorLoad(P, p_cap, p_mean, theta)
 
-    def _advance_shell(self, shell_state, J_col, Z_col, dt, x_lo):
+    def advance_shell(self, shell_state, J_col, Z_col, dt, x_lo):
         load = self.station_load(J_col)
         h = dt / self.n_sub
 

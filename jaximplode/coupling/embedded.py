@@ -269,10 +269,9 @@ def ghost_fill(model, q, geo, w):
     mirrored ghost steepens the velocity profile the cut cell's reconstruction sees. On the
     expanding polar body of ``tests/coupling/test_embedded_polar.py`` (``p - p0 = rho c w``,
     at ct/R = 0.05) mirrored ghosts gave 0.9275 with mode (a)'s flux wall model and 1.0034
-    with mode (b)'s; zero-gradient ones give 1.0008 and 1.0043. Until 2026-12-14 covered
-    cells were meant to be mirrored, but the geometry's rounding left some with a fluid
-    fraction of one ulp, which skipped them: which cells were mirrored depended on the
-    compiler's fused multiply-adds and on the precision."""
+    with mode (b)'s; zero-gradient ones give 1.0008 and 1.0043. A mirror also depends on
+    which cells count as covered, and the geometry's rounding leaves some with a fluid
+    fraction of one ulp: that choice would follow the compiler's fused multiply-adds."""
     del w
     qc = cut_state(q, geo)
     inside = geo.phi <= 0.0
@@ -314,7 +313,7 @@ def embedded_rhs(
     outflow through the open faces of the cut cell's mixing pool (threshold `phi_mix`) per
     unit wall area, so that ``rho c`` acts on the pool's compression rate and not on the near
     field's decay between the wall and the cell centre, and the step walls of the θ and z
-    staircases take the cell's pressure (see ``benchmarks/lobe_added_mass.py``). With
+    staircases take the cell's pressure (see ``docs/method/mode-a.md``). With
     `with_wall`, the wall pressure of each column (Pa) is appended to the returned tuple.
     """
     model, grid = solver.model, solver.grid

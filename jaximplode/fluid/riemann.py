@@ -112,7 +112,7 @@ class JumpScaledHLLC(AbstractRiemannSolver):
     Helmholtz number kR) that term is ``1/kR`` times larger than the flow's own pressure, and
     on coarse cells it dominates: a wall moving in lobe mode 2 at kR = 0.1 sees 1.42 times
     the exact added mass with plain HLLC on 8 cells across R
-    (``benchmarks/lobe_added_mass.py``, README section "Mode (a)"). Thornber's
+    (``docs/method/mode-a.md``, "Why that scheme: the lobe added mass"). Thornber's
     ``z = min(1, M)`` removes it but, in a liquid, also at shocks and acoustic fronts (whose
     flow Mach number is small: 0.005 behind a 10 MPa shock in water). `sensor`:
 

@@ -120,7 +120,11 @@ class ShellState(eqx.Module):
     hist_peak: PlasticState
 
 
-def _forces(model: ShellModel, x, hist, eps_prev, t, load: AbstractLoad, dt, phi_prev, x_lo=None):
+def forces(model: ShellModel, x, hist, eps_prev, t, load: AbstractLoad, dt, phi_prev, x_lo=None):
+    """The shell's nodal forces (N) at positions `x` (m) and time `t` (s) under `load`:
+    ``(f, f_ext, hist, eps, U, Wp, Ec, V, p, phi)``, the total and external forces, the new
+    plastic history and strains, strain, plastic and contact energies (J), enclosed volume
+    (m^3), mean load pressure (Pa) and unwrapped turning angles (rad)."""
     V, dV = jax.value_and_grad(model.volume)(x)
     p = load.pressure(t, V, x)
     p = jnp.asarray(p, x.dtype)
@@ -162,7 +166,7 @@ def init_state(
     eps0 = model.material_strains(x) if model.material.rate_dependent else jnp.zeros((), x.dtype)
     t = jnp.zeros((), x.dtype)
     phi0 = model.turning_angles(x)  # the start is taken unfolded (|phi| < pi everywhere)
-    f, fe, _, eps, U, Wp, Ec, V, p, phi = _forces(model, x, hist, eps0, t, load, dt, phi0)
+    f, fe, _, eps, U, Wp, Ec, V, p, phi = forces(model, x, hist, eps0, t, load, dt, phi0)
     z = jnp.zeros((), x.dtype)
     return ShellState(
         x=x,
@@ -195,9 +199,7 @@ def step(model: ShellModel, s: ShellState, load: AbstractLoad, dt, damping=0.0) 
         vh = model.constrain(s.v + 0.5 * dt * (s.f / m - a * s.v))
         x = s.x + dt * vh
         t = s.t + dt
-        f, fe, hist, eps, U, Wp, Ec, V, p, phi = _forces(
-            model, x, s.hist, s.eps, t, load, dt, s.phi
-        )
+        f, fe, hist, eps, U, Wp, Ec, V, p, phi = forces(model, x, s.hist, s.eps, t, load, dt, s.phi)
         v = model.constrain((vh + 0.5 * dt * f / m) / (1.0 + 0.5 * a * dt))
         Wext = s.Wext + 0.5 * jnp.sum((s.f_ext + fe) * (x - s.x))
         Wd = s.Wd + a * dt * jnp.sum(m * vh**2)

@@ -6,7 +6,8 @@ Ti_150_2 is the parametric study's L/D = 2 tube whose collapse elastic buckling 
 the predictor's 54.2 MPa on the default mesh (54.5 MPa on this test's) is within 3.3 % of
 von Mises' 56.0 MPa for n = 3, and below hoop yield's 83 MPa. So its mode is a property of
 the tube and not of the mesh. The Al L/D = 2 tubes are yield-governed and wrinkle at the
-mesh's scale first (README, "The short tubes' shortening"); they are not checked here.
+mesh's scale first (``docs/method/coupling.md``, "Short tubes: shortening and lobe count");
+they are not checked here.
 
 The coupled run starts from the predictor's pre-collapse state; what it checks is that the
 dynamic collapse, with the water's added mass on every lobe mode, keeps the mode: the

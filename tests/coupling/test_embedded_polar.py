@@ -180,7 +180,7 @@ _PLAIN_MISS = pytest.mark.xfail(
     reason="target missed with the plain scheme (HLLC, wall-Riemann u of the cut cell): "
     "1.182 (n = 2), 1.387 (n = 3) on a3ed373 (1.125, 1.294 before); HLLC's rho c du/2 "
     "dissipation at the low Helmholtz number and the wall penalty on the near field's "
-    "decay (README section Mode (a)); mode (a) uses the jump-scaled HLLC and the flux wall model",
+    "decay (docs/method/mode-a.md); mode (a) uses the jump-scaled HLLC and the flux wall model",
 )
 
 

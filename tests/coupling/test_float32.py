@@ -113,7 +113,7 @@ def test_embedded_boundary_keeps_water_at_rest_in_float32(cell):
         def run(U):
             def body(U, i):
                 t = i.astype(U.dtype) * dt
-                return cs._advance_fluid(U, t, R, R, jnp.zeros_like(R), dt)[0], None
+                return cs.advance_fluid(U, t, R, R, jnp.zeros_like(R), dt)[0], None
 
             return jax.lax.scan(body, U, jnp.arange(STEPS))[0]
 

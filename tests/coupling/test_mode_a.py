@@ -104,11 +104,10 @@ def test_lobed_tube_in_a_closed_box_conserves_energy_and_moves_the_water_around(
 @pytest.mark.slow
 def test_breathing_frequency_in_mode_a():
     """``test_breathing.py``'s set-up on 8 sectors, about 10 minutes. Measured 1.0104 of
-    the analytical value (session 15, with the caps' axial stretch in the sector columns;
-    mode (b) 0.992). With the old fan cap load (mode (a) before session 15) 1.0562, a
-    strict xfail: the trace carried a second oscillation that did not decay, which biased
-    the zero crossings over 2.2 periods (a damped-sine fit gave 0.998;
-    ``benchmarks/breathing_trace.py``, README section Mode (a))."""
+    the analytical value (with the caps' axial stretch in the sector columns; mode (b)
+    0.992). With the fan cap load 1.0562, a strict xfail: the trace carries a second
+    oscillation that does not decay, which biases the zero crossings over 2.2 periods (a
+    damped-sine fit gives 0.998; ``docs/method/mode-a.md``, "The breathing trace")."""
     from .test_breathing import breathing, breathing_frequencies
 
     setup = breathing.__wrapped__()
@@ -220,8 +219,8 @@ def test_mode_a_caps_take_the_full_end_load_and_the_water_sees_their_motion():
     each cap with p A (the exact ``-p dV/dx``), an axial move of the caps or of the whole
     tube changes the volume the water sees as it changes the shell's enclosed volume, and
     the load is work-conjugate to it. With ``"fan"`` (``caps`` None) the caps take a third
-    of p A and the water does not see the axial motion (mode (a)'s only path before
-    session 15; README, section Mode (a))."""
+    of p A and the water does not see the axial motion (``docs/method/mode-a.md``,
+    "Method")."""
     import dataclasses
 
     from .test_collapse_coupled import _al_150_2_coupled
@@ -232,7 +231,7 @@ def test_mode_a_caps_take_the_full_end_load_and_the_water_sees_their_motion():
     x0 = pst.shell.x
     dz = pcs.fluid.grid.widths(2)
     p = 1.0e6
-    V = lambda x: float(jnp.sum(dz[None, :] * pcs._sector_areas(x)))
+    V = lambda x: float(jnp.sum(dz[None, :] * pcs.sector_column_areas(x)))
     fe = -p * jax.grad(pcs.shell.volume)(x0)
     force = lambda solver: solver.station_load(jnp.full(pst.R.shape, p)).force(solver.shell, x0)
     f = force(pcs)

@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaximplode.coupling.added_mass import AddedMass
-from jaximplode.coupling.coupled import _impedance_kick
+from jaximplode.coupling.coupled import impedance_kick
 from jaximplode.shell import (
     J2PlaneStress,
     StaticSettings,
@@ -60,7 +60,7 @@ def test_the_constraint_is_the_mass_weighted_projection():
     nz = m.n_z
     G = jax.random.normal(jax.random.PRNGKey(3), m.X.shape) * m.free
     B = jax.random.normal(jax.random.PRNGKey(4), (2 * nz, 2 * nz))
-    v = _impedance_kick(am, v, f, 1e-7, G, B @ B.T, axial=True)
+    v = impedance_kick(am, v, f, 1e-7, G, B @ B.T, axial=True)
     for j in (0, -1):
         assert np.ptp(np.asarray(v[:, j, 2])) < 1e-12 * np.abs(np.asarray(v[:, j, 2])).max()
 
