@@ -20,12 +20,12 @@ import argparse
 import json
 import pathlib
 import resource
-import statistics
 import time
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+from implosion import _time  # benchmarks/implosion.py: median of repeats, compile apart
 
 CONFIGS = [f"{m}_{d}_{ld}" for m in ("Al", "Ti") for d in (150, 250) for ld in (2, 5)]
 
@@ -71,19 +71,6 @@ def _run(disc, hist0, n_steps):
     return run
 
 
-def _timed(fn, *args, repeats):
-    t0 = time.perf_counter()
-    jax.block_until_ready(fn(*args))
-    first = time.perf_counter() - t0
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))
-        ts.append(time.perf_counter() - t0)
-    med = statistics.median(ts)
-    return med, max(first - med, 0.0)
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cell-size", type=float, default=0.003)
@@ -99,7 +86,7 @@ def main(argv=None):
     run = _run(disc, hist0, a.steps)
     batched = eqx.filter_jit(jax.vmap(run))
     single = eqx.filter_jit(run)
-    t_batch, c_batch = _timed(batched, batch, repeats=a.repeats)
+    t_batch, c_batch = _time(batched, batch, repeats=a.repeats)
     t0 = time.perf_counter()
     jax.block_until_ready(single(ps[0]))
     c_single = time.perf_counter() - t0
@@ -107,8 +94,8 @@ def main(argv=None):
     def sequence():
         return [single(p) for p in ps]
 
-    t_seq, _ = _timed(sequence, repeats=a.repeats)
-    t_one, _ = _timed(single, ps[0], repeats=a.repeats)
+    t_seq, _ = _time(sequence, repeats=a.repeats)
+    t_one, _ = _time(single, ps[0], repeats=a.repeats)
     out = {
         "device": str(jax.devices()[0]),
         "dtype": a.dtype,
