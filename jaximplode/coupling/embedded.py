@@ -338,7 +338,7 @@ def embedded_rhs(
             model.to_partial(qp), xc.reshape(bshape), h.reshape(bshape), ax
         )
         qL, qR = model.from_partial(wL), model.from_partial(wR)
-        qL, qR = solver._positivity_fallback(qL, qR, qp, ax, n)
+        qL, qR = solver.admissible_faces(qL, qR, qp, ax, n)
         F, uf = solver.riemann(model, qL, qR, a)
         AF = (grid.face_areas(a) * aps[a])[None] * F
         if wall_model == "flux":

@@ -176,7 +176,7 @@ class FluidSolver(eqx.Module):
                 model.to_partial(qp), xc.reshape(bshape), h.reshape(bshape), ax
             )
             qL, qR = model.from_partial(wL), model.from_partial(wR)
-            qL, qR = self._positivity_fallback(qL, qR, qp, ax, n)
+            qL, qR = self.admissible_faces(qL, qR, qp, ax, n)
             F, uf = jax.named_call(self.riemann, name=f"riemann_axis{a}")(model, qL, qR, a)
             area = grid.face_areas(a)
             AF = area[None] * F
@@ -201,8 +201,9 @@ class FluidSolver(eqx.Module):
             dU = dU.at[model.i_alpha :].add(coef * div_u)
         return dU
 
-    def _positivity_fallback(self, qL, qR, qp, ax, n):
-        """First-order face states wherever the reconstructed ones are not admissible."""
+    def admissible_faces(self, qL, qR, qp, ax, n):
+        """The face states `qL`, `qR` (primitives along axis `ax`), first order wherever
+        the reconstructed ones are not admissible (the positivity fallback)."""
         if self.reconstruction.order == 1 or not self.positivity_fallback:
             return qL, qR
         m = self.model
