@@ -44,7 +44,7 @@ sys.path.insert(0, HERE)
 from energy_ledger import residual  # noqa: E402
 
 THICKNESS = 0.0009852816227553798  # m, fitted by `jaximplode run experiment-calibrated`
-# the fit with the end rings free to warp axially (`ends.condition = free`, before session 12)
+# the fit with the end rings free to warp axially (`ends.condition = free`)
 THICKNESS_FREE = 0.0010403990060637415
 D = 0.0381  # m, the specimen's outer diameter (CASES.md)
 BASE = [f"tube.thickness={THICKNESS}", "run.t_end=0.008"]

@@ -8,10 +8,10 @@ import pytest
 NB = sorted((pathlib.Path(__file__).resolve().parent.parent / "notebooks").glob("*.py"))
 
 
-# 02_shell_collapse (30 s) is slow since session 13, to keep CI in time; 03_design_gradients
+# 02_shell_collapse (30 s) is slow, to keep CI in time; 03_design_gradients
 # (the coupled run's forward-mode gradient, finite differences, a vmap sweep and an optax fit;
 # minutes) is slow from the start; 01_water_air_shock_tube (24 s, its physics is the shock-tube
-# tests') since session 14
+# tests') is slow too
 SLOW = {"01_water_air_shock_tube", "02_shell_collapse", "03_design_gradients"}
 _NB = [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW else p for p in NB]
 

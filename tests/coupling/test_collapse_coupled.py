@@ -32,7 +32,7 @@ SETS = (
 )
 
 
-# the CI-sized run keeps the free end rings of its recorded numbers (session 11): with the
+# the CI-sized run keeps the free end rings of its recorded numbers: with the
 # specimen's rigid caps the predictor follows a smooth limit point's falling branch and
 # the collapse reaches wall contact within 3.2 ms, which cost the CI suite minutes; the
 # slow runs below use the rigid caps
@@ -305,7 +305,7 @@ def test_short_tube_that_shortens_closes_its_energy_balance():
             marks=pytest.mark.xfail(
                 strict=True,
                 raises=AssertionError,
-                reason="session 18: in float32 the crushed short tube's balance drifts by "
+                reason="target missed: in float32 the crushed short tube's balance drifts by "
                 "about 14 J/ms after the crush (3.64 % of the work by 4 ms), first order in "
                 "the shell's sub-step; float64 holds it (0.64 %); not fixed",
             ),
@@ -316,10 +316,10 @@ def test_short_tube_that_shortens_closes_its_energy_balance():
 def test_short_tube_balance_holds_after_the_crush(dtype):
     """``Al_150_2`` coarse (as above) on to 4 ms, through 3 ms of the crushed tube sitting in
     the column's water hammer: the balance within 3 % of the loading work. The crushed
-    section chatters in contact under 20-40 MPa. In float64 the balance holds (0.64 %,
-    session 18). In float32, the runs' default, the residual grows steadily after the crush,
+    section chatters in contact under 20-40 MPa. In float64 the balance holds (0.64 %).
+    In float32, the runs' default, the residual grows steadily after the crush,
     and halving the shell's sub-step (``coupling.shell_safety`` 0.8 -> 0.4) halves the
-    growth (session 18: 14.3 -> 7.7 J/ms between 1.5 and 2.5 ms; halving the fluid's step
+    growth (14.3 -> 7.7 J/ms between 1.5 and 2.5 ms; halving the fluid's step
     instead: 11.1 J/ms). The cause is not found: the shell alone, crushed in vacuum, keeps
     its balance in float32 (``benchmarks/short_tube_crush.py --dtype float32``), and at the
     default mesh with rigid caps halving the sub-step made the float32 miss worse (7.6 ->
@@ -342,10 +342,10 @@ def test_short_tube_balance_holds_after_the_crush(dtype):
 @pytest.mark.slow
 def test_short_tube_keeps_its_air_with_the_default_rows_contact():
     """``Al_150_2`` (L/D = 2) coarse through its collapse with its default between-rows
-    contact (``shell_contact.rows = true`` for the L/D = 2 cases since session 17): the air
+    contact (``shell_contact.rows = true`` for the L/D = 2 cases): the air
     the wall really encloses keeps its mass within 0.5 % and no wall edge pierces the wall.
-    With ``shell_contact.rows=false`` the same run gives +12.7 % and 100 crossings (float64,
-    session 17), so the test can fail. About 2 minutes."""
+    With ``shell_contact.rows=false`` the same run gives +12.7 % and 100 crossings (float64),
+    so the test can fail. About 2 minutes."""
     case = implosion_case("Al_150_2", *SHORT, "run.snapshots=6")
     assert case["shell_contact"]["rows"]
     out = IK.run(case, dtype="float64")

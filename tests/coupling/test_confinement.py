@@ -98,7 +98,7 @@ def _pulse_speeds(t1=1.75e-3):
     return out[0][0], out[1][0], rho0, c0, conf, out[1][1]
 
 
-@pytest.mark.slow  # 20 s; slow since session 14, to keep CI in time
+@pytest.mark.slow  # 20 s; slow to keep CI in time
 def test_pressure_waves_in_the_elastic_confinement_run_at_the_korteweg_speed():
     c_rigid, c_el, rho, c, conf, xi_max = _pulse_speeds()
     c_k = float(conf.korteweg_speed(rho, c, A))

@@ -97,7 +97,7 @@ def test_uniform_state_at_rest_stays_at_rest_around_a_sector_staircase():
     assert dp < 1e-10
 
 
-# mode (a)'s own scheme runs in CI; the HLLC/riemann variant is slow since session 13 (CI time)
+# mode (a)'s own scheme runs in CI; the HLLC/riemann variant is slow (CI time)
 _SCHEMES_CI = [
     pytest.param(k, marks=pytest.mark.slow) if k == "hllc-riemann" else k for k in SCHEMES
 ]

@@ -80,7 +80,7 @@ def test_water_at_rest_stays_at_rest_in_float32():
 
 
 # the 3.81 mm grid (the experiment's default, where the pooled cut cells drifted) runs in
-# CI; the 4.5 mm one (the CI collapse's grid) is slow since session 13, to keep CI in time
+# CI; the 4.5 mm one (the CI collapse's grid) is slow, to keep CI in time
 @pytest.mark.parametrize("cell", [pytest.param(0.0045, marks=pytest.mark.slow), 0.00381])
 def test_embedded_boundary_keeps_water_at_rest_in_float32(cell):
     """The coupled fluid step with the CI tube as a fixed body (no trigger), 400 steps. The
@@ -158,7 +158,7 @@ def test_wall_velocity_area_change_is_exact_in_float32():
     assert err_naive > 10 * err_ours  # the case the expansion exists for
 
 
-@pytest.mark.slow  # 26 s; slow since session 14, to keep CI in time
+@pytest.mark.slow  # 26 s; slow to keep CI in time
 def test_float32_coupled_start_has_the_float64_strains():
     """The float32 coupled run starts from the float64 predictor's equilibrium with the
     same strains: the reference metrics are the float64 ones and the start keeps its

@@ -24,7 +24,7 @@ from .test_design import SETS
 @pytest.mark.slow
 def test_peak_pressure_gradients_match_central_differences():
     case = implosion_case("free-field", *SETS)
-    # t_end beyond the 2500 steps: every step is a real one (the path of session 12's check)
+    # t_end beyond the 2500 steps: every step is a real one
     P = ImplosionDesign(case, t_end=1.0, n_steps=2500)
     d0 = P.nominal
     J = jax.jit(jax.jacfwd(P.peak_pressure))(d0)

@@ -196,11 +196,9 @@ def lobe_frequencies(n_sectors=16, E=7.0e10, n=2, periods=2.2, block=20):
 @pytest.mark.xfail(
     strict=True,
     reason="target missed: mode (a) gives 1.0655 of the analytical lobe frequency (8883 "
-    "against 8337 rad/s, 16 sectors, 2.5 mm cells; mode (b) 0.9835; session 15, with the "
-    "caps' stretch in the sector columns; 1.077 with the fan cap load). It was 0.753 before "
-    "this session's fluid fix and 0.930 before the flux wall counted the mixing pool's "
-    "outflow (the tube's cut cells are pooled, phi = 0.31); the fluid alone meets its "
-    "added mass within 3 % in both cases, so the rest is in the coupling: not found",
+    "against 8337 rad/s, 16 sectors, 2.5 mm cells, the caps' stretch in the sector columns; "
+    "mode (b) 0.9835; 1.077 with the fan cap load); the fluid alone meets its added mass "
+    "within 3 %, so the rest is in the coupling: not found",
 )
 def test_lobe_frequency_in_mode_a():
     """The mode-2 lobe vibration of a submerged tube: mode (a), whose water carries the

@@ -7,7 +7,7 @@ from tests.fluid.helpers import built, case, run_to
 from tests.reference.keller_miksis import keller_miksis
 
 
-@pytest.mark.slow  # 29 s; slow since session 13, to keep CI in time
+@pytest.mark.slow  # 29 s; slow to keep CI in time
 def test_bubble_minimum_radius_time_matches_keller_miksis():
     # The built-in case: 10 um cells over 0-2 mm, progressive to 40 mm, Kapila's model,
     # van Leer. Measured (float64): t_min 92.76 us vs 93.01 us (-0.3 %). Allaire's model (no

@@ -67,7 +67,7 @@ def zero_crossings(t, y):
     return t[s] - y[s] * (t[s + 1] - t[s]) / (y[s + 1] - y[s])
 
 
-# m = 2 runs in CI; m = 1 (23 s) is slow since session 13, to keep CI in time
+# m = 2 runs in CI; m = 1 (23 s) is slow, to keep CI in time
 @pytest.mark.parametrize("m", [pytest.param(1, marks=pytest.mark.slow), 2])
 def test_cavity_mode_frequency(m):
     """Mode (m, 1) of a rigid cylinder, 24 x 32 cells: period within 1 % (measured -0.23 %

@@ -62,7 +62,7 @@ def test_thick_wall_warns():
         validate(_case(tube={"thickness": 0.003}))
 
 
-@pytest.mark.slow  # slow since session 13, to keep CI in time
+@pytest.mark.slow  # slow, to keep CI in time
 def test_quick_collapse_dict():
     """A coarse, fast run of the whole kind: the JSON fields exist and make sense."""
     case = _case(

@@ -59,7 +59,7 @@ def _sweeps():
     return p[: len(OVALITIES)], p[len(OVALITIES) :]
 
 
-@pytest.mark.slow  # slow since session 13, to keep CI in time
+@pytest.mark.slow  # slow, to keep CI in time
 def test_collapse_pressure_falls_with_ovality():
     p = _sweeps()[0]
     print("ovality", OVALITIES, "->", p)

@@ -141,7 +141,7 @@ def _tube(thickness=T_TUBE, E=68.9e9, ovality=0.005, nt=16, nz=9, **kw):
     )
 
 
-@pytest.mark.slow  # slow since session 13, to keep CI in time
+@pytest.mark.slow  # slow, to keep CI in time
 def test_held_ends_carry_the_cap_load():
     """Held ends: the static path is in equilibrium on the free DOFs with axial reactions at
     the end rings, and the tube, without the end load's axial compression, buckles at a
