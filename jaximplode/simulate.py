@@ -15,15 +15,15 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from . import results as R
 from .errors import UnphysicalError
 from .fluid.diagnostics import Sensors
 from .fluid.solver import FluidSolver, FluidState
-from .integrate import DirectAdjoint, FluidSystem, SaveAt, drive
+from .integrate import DirectAdjoint, FluidSystem, SaveAt
 from .integrate import simulate as _integrate
+from .integrate.driver import drive_coded
 
 
 class Solution(eqx.Module):
@@ -151,23 +151,19 @@ def run_host(
 
     A ``KeyboardInterrupt`` is re-raised with ``args = (partial results,)``.
     """
-    try:
-        res = drive(
-            FluidSystem(solver, sensors),
-            state0,
-            t1=t1,
-            ts=snapshot_times,
-            block_steps=block_steps,
-            max_steps=max_steps,
-            progress=progress,
-            desc="fluid",
-        )
-    except KeyboardInterrupt as exc:
-        res = exc.args[0]
-        raise KeyboardInterrupt((res.state, _steps_only(res.history), res.snapshots)) from exc
+    res = drive_coded(
+        FluidSystem(solver, sensors),
+        state0,
+        code_at=lambda s: s.result,
+        pack=lambda r: (r.state, _steps_only(r.history), r.snapshots),
+        t1=t1,
+        ts=snapshot_times,
+        block_steps=block_steps,
+        max_steps=max_steps,
+        progress=progress,
+        desc="fluid",
+    )
     state = res.state
-    if res.result != R.OK and int(state.result) == R.OK:
-        state = eqx.tree_at(lambda s: s.result, state, jnp.asarray(res.result, jnp.int32))
     hist = _steps_only(res.history)
     if throw and int(state.result) != R.OK:
         raise UnphysicalError(diagnose(solver, state), partial=(state, hist, res.snapshots))

@@ -178,6 +178,21 @@ def drive(
     return partial(code)
 
 
+def drive_coded(system: AbstractSystem, state0, *, code_at, pack, **kw) -> DriveResult:
+    """:func:`drive`, for the host loops that return plain tuples: the run's code is written
+    into the last state at ``code_at(state)`` (its result leaf) where the state's own code
+    is still ``OK`` (a step limit, a stall), and Ctrl-C raises ``KeyboardInterrupt(pack(r))``
+    with `r` the interrupted :class:`DriveResult`. `kw` as for :func:`drive`."""
+    try:
+        res = drive(system, state0, **kw)
+    except KeyboardInterrupt as exc:
+        raise KeyboardInterrupt(pack(exc.args[0])) from exc
+    if res.result != R.OK and int(code_at(res.state)) == R.OK:
+        code = jnp.asarray(res.result, jnp.int32)
+        res = dataclasses.replace(res, state=eqx.tree_at(code_at, res.state, code))
+    return res
+
+
 def _message(system, state, code, t1, n_steps) -> str:
     if code == R.OK:
         return "ok"

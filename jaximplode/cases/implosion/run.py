@@ -24,7 +24,6 @@ import copy
 import time
 
 import jax
-import jax.numpy as jnp
 
 from ... import results as RC
 from ...errors import InputError
@@ -42,31 +41,25 @@ def run_coupled(cs, state, sensors, *, t_end, snapshots, block_steps, max_steps,
     snapshots (fluid primitives, shell nodes) at `snapshots` times. Returns ``(state,
     history dict (the start and the valid steps), snapshots list of (t, prim, x))``; a
     ``KeyboardInterrupt`` carries the partial results in ``args[0]``."""
-    import equinox as eqx
-
     from ...coupling.coupled_polar import PolarCoupledSolver
-    from ...integrate import CoupledPolarSystem, CoupledSystem, drive
+    from ...integrate import CoupledPolarSystem, CoupledSystem
+    from ...integrate.driver import drive_coded
 
     mode = CoupledPolarSystem if isinstance(cs, PolarCoupledSolver) else CoupledSystem
     flat = lambda snaps: [(t, q, x) for t, (q, x) in snaps]
-    try:
-        res = drive(
-            mode(cs, sensors),
-            state,
-            t1=t_end,
-            ts=snapshots,
-            block_steps=block_steps,
-            max_steps=max_steps,
-            progress=progress,
-            desc="implosion",
-        )
-    except KeyboardInterrupt as exc:
-        res = exc.args[0]
-        raise KeyboardInterrupt((res.state, res.history, flat(res.snapshots))) from exc
+    res = drive_coded(
+        mode(cs, sensors),
+        state,
+        code_at=lambda s: s.fluid.result,
+        pack=lambda r: (r.state, r.history, flat(r.snapshots)),
+        t1=t_end,
+        ts=snapshots,
+        block_steps=block_steps,
+        max_steps=max_steps,
+        progress=progress,
+        desc="implosion",
+    )
     state = res.state
-    if res.result != RC.OK and int(state.fluid.result) == RC.OK:
-        code = jnp.asarray(res.result, jnp.int32)
-        state = eqx.tree_at(lambda s: s.fluid.result, state, code)
     return state, res.history, flat(res.snapshots)
 
 
