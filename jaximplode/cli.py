@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import inspect
 import io
 import json
@@ -31,6 +32,25 @@ EXIT_OK = 0
 EXIT_INPUT = 2
 EXIT_UNPHYSICAL = 3
 EXIT_INTERRUPTED = 130
+
+
+SET_HELP = (
+    "override a field of the case by its dotted path, e.g. --set grid.cells=400 "
+    "(VALUE is read as TOML, else as a string; repeatable)"
+)
+OVERWRITE_HELP = (
+    "replace the results of an earlier run in DIR (results.h5, case.toml and the plots "
+    "jaximplode writes; other files are left alone)"
+)
+MEMORY_HELP = (
+    "refuse a run whose estimated memory exceeds BYTES (e.g. 8G, 512M, 2e9; "
+    "default: the available memory less 10 %%, at least 256 MiB)"
+)
+
+# Subcommands that live in their own modules (the research workflows): each module has
+# ``add_parser(sub)``, which adds its parser to the subparsers `sub` and sets ``func``.
+# Imported when the parser is built; their heavy imports stay inside their commands.
+_COMMAND_MODULES: tuple[str, ...] = ()
 
 
 def _jsonable(value):
@@ -294,18 +314,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("name", metavar="NAME", help="a built-in case name (or a TOML case file)")
     p.set_defaults(func=_cmd_case)
 
-    set_help = (
-        "override a field of the case by its dotted path, e.g. --set grid.cells=400 "
-        "(VALUE is read as TOML, else as a string; repeatable)"
-    )
-    overwrite_help = (
-        "replace the results of an earlier run in DIR (results.h5, case.toml and the plots "
-        "jaximplode writes; other files are left alone)"
-    )
-    memory_help = (
-        "refuse a run whose estimated memory exceeds BYTES (e.g. 8G, 512M, 2e9; "
-        "default: the available memory less 10 %%, at least 256 MiB)"
-    )
+    set_help, overwrite_help, memory_help = SET_HELP, OVERWRITE_HELP, MEMORY_HELP
 
     p = sub.add_parser(
         "run",
@@ -350,6 +359,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("results", metavar="RESULTS.h5", help="a results file (or its folder)")
     p.set_defaults(func=_cmd_show)
+
+    for name in _COMMAND_MODULES:
+        importlib.import_module(name).add_parser(sub)
     return parser
 
 
