@@ -49,13 +49,18 @@ def load(case, *sets: str, dtype: str = "float32") -> Loaded:
     dict; `sets`: ``"KEY=VALUE"`` overrides as ``--set`` takes them; `dtype`: the coupled
     run's ``"float32"`` (default, as ``jaximplode run``) or ``"float64"`` (x64 enabled).
     The predictor runs in the case's ``solver.dtype``, as in ``jaximplode run``.
+    Switches JAX's persistent compilation cache on unless one is configured
+    (:func:`jaximplode.cache.enable_compilation_cache`: ``JAXIMPLODE_CACHE_DIR`` or
+    ``~/.cache/jaximplode/jax``).
     """
+    from ..cache import enable_compilation_cache
     from ..config import apply_overrides, check_unknown_keys, get_kind, load_case
     from ..discretisation import Discretisation
     from ..integrate import ImplosionSystem
     from ..params import Params
     from . import implosion_kind as IK
 
+    enable_compilation_cache()
     c = copy.deepcopy(case) if isinstance(case, dict) else load_case(str(case))
     apply_overrides(c, list(sets))
     kind = get_kind(c.get("kind"))
