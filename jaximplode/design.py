@@ -39,6 +39,21 @@ step count rounded up to whole blocks), so reverse-mode memory grows with
 the coarse test set-up's 12000 ramp steps asked for 152 GB). With three design parameters
 forward mode is the cheaper choice.
 
+The pulse (:mod:`jaximplode.analysis`): :meth:`ImplosionDesign.nominal_pulse` runs the
+nominal design once on the host and reads its features (collapse spike, cavitation trough,
+first water-hammer peak, impulse) into fixed time windows; :meth:`ImplosionDesign.pulse`
+reads the traced run in those windows, so that::
+
+    features, windows = problem.nominal_pulse()
+    J = jax.jacfwd(lambda p: problem.pulse(p, windows).spike)(params)
+
+The run must cover the pulse: the default ``t_end`` is the case's ``run.t_end`` (6 ms for
+the built-in cases: past the coarse free field's spike, about 2.2 ms; the experiment as
+stated reaches its first water-hammer peak only after 6 ms, ``experiment-calibrated`` runs
+8 ms). A feature the run does not reach is flagged ``at_edge`` and its window left empty
+(its measures NaN); ``features.covering_time()`` gives the length that covers a nominal
+run's pulse, to rebuild the problem with.
+
 Only the default mode (b) (``coupling.fluid = "axisymmetric"``) and runs without calibration
 (``calibration.target_collapse_pressure = 0``: here the thickness is the design variable).
 """
@@ -51,6 +66,7 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from .discretisation import Discretisation
 from .errors import InputError
@@ -251,3 +267,53 @@ class ImplosionDesign:
         h = self.trace(design)
         p = jnp.max(h["sensors"][:, names.index(sensor)])
         return jnp.where(h["result"] == 0, p, jnp.nan)
+
+    def pulse(self, design: Design | Params, windows):
+        """The traced pulse measures (:class:`~jaximplode.analysis.PulseMeasures`: hard and
+        smooth spike, trough and water-hammer peak, impulse) of `design`'s run, read in
+        `windows` (:meth:`nominal_pulse`); NaN if the run went unphysical."""
+        from .analysis import pulse_measures
+
+        return pulse_measures(self.trace(design), windows)
+
+    # -- host -----------------------------------------------------------------------------
+    def sensor_index(self, sensor: str | None) -> int:
+        """The column of ``trace(...)["sensors"]`` of `sensor` (default the first)."""
+        names = self.sensor_names
+        if sensor is None:
+            return 0
+        if sensor not in names:
+            raise InputError("sensor", sensor, ", ".join(names))
+        return names.index(sensor)
+
+    def features(self, trace: dict, sensor: str | None = None, **rule):
+        """Host side: ``(features, t, p)``, the
+        :class:`~jaximplode.analysis.PulseFeatures` of a run's `trace` at `sensor` and the
+        history they were read from (its valid steps: `t` (s), `p` (Pa)). The onset is the
+        implosion report's (the mid-section's inner-most node moved in by
+        ``run.deflection`` of the radius); a water-hammer peak is looked for in the
+        semi-confined set-up; `rule` goes to :func:`~jaximplode.analysis.pulse_features`
+        (``prominence=``, ...)."""
+        from .analysis import pulse_features
+        from .cases.implosion.geometry import shell_geometry
+        from .cases.implosion.report import collapse_onset
+
+        j = self.sensor_index(sensor)
+        v = np.asarray(trace["valid"], bool)
+        H = {"t": np.asarray(trace["t"], float)[v], "r_min": np.asarray(trace["r_min"])[v]}
+        R = shell_geometry(self.case)[0]
+        onset = collapse_onset(H, R, float(self.case["run"]["deflection"]))
+        rule.setdefault("water_hammer", self.case["setup"]["kind"] == "semi-confined")
+        p = np.asarray(trace["sensors"], float)[v, j]
+        return pulse_features(H["t"], p, onset=onset, **rule), H["t"], p
+
+    def nominal_pulse(self, sensor: str | None = None, design=None, **rule):
+        """Host side: ``(features, windows)`` of the run of `design` (default the nominal):
+        one jitted :meth:`trace`, its :meth:`features` and their
+        :func:`~jaximplode.analysis.pulse_windows` for :meth:`pulse`."""
+        from .analysis import pulse_windows
+
+        h = jax.jit(self.trace)(self.params(design))
+        f, t, p = self.features(h, sensor, **rule)
+        w = pulse_windows(t, p, f, sensor=self.sensor_index(sensor), dtype=self.dtype)
+        return f, w

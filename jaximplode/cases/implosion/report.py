@@ -1,6 +1,13 @@
 """The report of an ``implosion`` run: its sensor, energy and totals histories, the
 snapshots and the summary (collapse onset, peaks, balances) as a
-:class:`~jaximplode.output.RunOutput` (host side)."""
+:class:`~jaximplode.output.RunOutput` (host side).
+
+Per sensor, the summary holds the history's maximum (``peak_pressure_<sensor>``, its time,
+its rise above the start) and minimum, and the pulse's features by the rule of
+:mod:`jaximplode.analysis.pulse` (:func:`pulse_summary`): the collapse spike, the cavitation
+trough and, in the semi-confined set-up, the first water-hammer peak, each with its time
+from the start and from the collapse onset, its rise above the start and an ``at_edge``
+flag, and the impulse from the onset on."""
 
 from __future__ import annotations
 
@@ -8,6 +15,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from ...analysis import pulse_features
 from ...output import RunOutput
 from ...shell.enclosure import air_mass_change, wall_crossings
 from .geometry import shell_geometry
@@ -24,6 +32,23 @@ def collapse_onset(H, radius, deflection):
     `deflection` of the radius, or None."""
     idx = np.nonzero(H["r_min"] < (1.0 - deflection) * radius)[0]
     return float(H["t"][idx[0]]) if idx.size else None
+
+
+def pulse_summary(time, pressures: dict, onset, confined: bool) -> dict:
+    """The summary entries of :meth:`~jaximplode.analysis.PulseFeatures.summary` for each
+    sensor of `pressures` (name: ``(n,)`` Pa, on `time` (s)), with the collapse `onset`
+    (s or None) and a water-hammer peak looked for where `confined`. A history that went
+    non-finite is read up to its last finite sample."""
+    out = {}
+    for name, p in pressures.items():
+        p = np.asarray(p, float)
+        bad = np.flatnonzero(~np.isfinite(p))
+        n = int(bad[0]) if bad.size else p.size
+        if n < 3:
+            continue
+        f = pulse_features(time[:n], p[:n], onset=onset, water_hammer=confined)
+        out.update(f.summary(name))
+    return out
 
 
 def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutput:
@@ -137,6 +162,9 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         # the peak as a dynamic (AC-coupled, piezoelectric) gauge records it: the rise above
         # the sensor's pressure at the start of the dynamic run, the hydrostatic level
         summary[f"peak_rise_{n}"] = float(p[j] - p[0])
+    pressures = {n: H["sensors"][:, i] for i, n in enumerate(sensors.names)}
+    confined = case["setup"]["kind"] == "semi-confined"
+    summary.update(pulse_summary(time_, pressures, onset, confined))
     summary["max_shortening"] = float(np.max(H["shortening"]))
     summary["max_axial_drift"] = float(np.max(np.abs(H["axial_drift"])))
     m0 = float(H["fluid_mass"][0])

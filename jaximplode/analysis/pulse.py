@@ -1,0 +1,276 @@
+"""The implosion pulse as a sensor reads it: the collapse spike, the cavitation trough and
+the first water-hammer peak, and the impulse (host side, numpy).
+
+A sensor history of an implosion (Turner 2007, *J. Acoust. Soc. Am.* 121; Ikeda et al.
+2013, *J. Fluids Struct.* 42; and, confined, CASES.md's experiment) reads, after the
+collapse onset: the drawdown (the water accelerating after the wall); the **collapse
+spike** when the walls meet and the inflow stops; in a tube closed at one end a
+**cavitation trough** below the hydrostatic level while the water column runs towards the
+crushed tube; then the **first water-hammer peak** when the column is arrested. The free
+field has spike and drawdown but no column, so no water hammer.
+
+**Rule** (:func:`pulse_features`; p0 the start value ``p[0]``, the hydrostatic level of a
+run that starts at rest):
+
+1. The *onset* (s): given (the implosion report passes the shell's, the first time the
+   mid-section's inner-most node has moved in by ``run.deflection`` of the radius), or from
+   the pressure: the first time the history falls below its running maximum by
+   `onset_drop` of that maximum (default 0.02: the drawdown of the collapse, against a
+   loading that only rises).
+2. The *prominent extrema* after the onset: the local maxima and minima of the history
+   from the onset on whose topographic prominence (:mod:`jaximplode.analysis.prominence`,
+   scipy's ``peak_prominences``) is at least `prominence` times the pulse's range,
+   ``max |p - p0|`` after the onset (default 0.1; the number is a choice, not a standard:
+   well above the sample-to-sample ringing of the coarse coupled runs, well below each of
+   the three features of the measured trace, CASES.md, each more than a third of its
+   range). A record's last sample is never an extremum.
+3. The *collapse spike*: the first prominent maximum after the onset above p0 (within
+   `spike_within` s of the onset, if given).
+4. The *first water-hammer peak* (with `water_hammer`, the semi-confined set-up): the
+   first prominent maximum after the first prominent minimum below p0 that follows the
+   spike (or the onset, if there is no spike).
+5. The *cavitation trough*: the lowest sample between the spike (or the onset) and the
+   water-hammer peak (or, without one, the next prominent maximum, or the record's end).
+6. The *impulse* (Pa s): ``int (p - p0) dt`` over `impulse_window` (default from the onset
+   to the record's end), the trapezoid rule on the samples, clipped at the window's ends;
+   the positive impulse integrates ``max(p - p0, 0)`` alike. In the free field the net
+   impulse of a whole pulse tends to zero (the far field of a volume source,
+   ``p' = rho V''(t - r/c) / (4 pi r)``, integrates to ``rho V'`` at the ends, where the
+   wall is at rest), so the positive impulse is the one that loads a neighbour.
+
+**At the edge.** A feature whose search ends at the record's end with the extreme value in
+its last sample (the pressure still rising, or falling, when the run stops) is flagged
+``at_edge`` and reported as absent (value NaN): the run is too short to show it, and its
+last sample is not a peak.
+
+Each :class:`Extremum` holds the value (Pa, absolute), its time from the start and from the
+onset (s) and its rise above p0 (Pa; negative for a trough). The traced, differentiable
+counterparts are :mod:`jaximplode.analysis.measures`; ``docs/method/pulse.md`` the method.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..errors import InputError
+from .prominence import prominent_maxima, prominent_minima
+
+__all__ = ["Extremum", "PulseFeatures", "pulse_features", "pressure_onset", "impulse"]
+
+NAN = float("nan")
+# defaults of the rule (module docstring, points 1 and 2)
+PROMINENCE = 0.1
+ONSET_DROP = 0.02
+
+
+@dataclasses.dataclass(frozen=True)
+class Extremum:
+    """One feature of a pulse: `value` (Pa, absolute), `time` (s from the record's start),
+    `time_from_onset` (s), `rise` (Pa, ``value - p0``), `index` (its sample; -1 when
+    absent), `at_edge` (the search ended at the record's end on its extreme value: absent,
+    the record too short). Absent features hold NaN."""
+
+    value: float = NAN
+    time: float = NAN
+    time_from_onset: float = NAN
+    rise: float = NAN
+    index: int = -1
+    at_edge: bool = False
+
+    @property
+    def found(self) -> bool:
+        return self.index >= 0
+
+
+@dataclasses.dataclass(frozen=True)
+class PulseFeatures:
+    """The features of one sensor history (see the module docstring): `onset` (s, NaN when
+    none), `start` (Pa, p0), `spike`, `trough`, `water_hammer` (:class:`Extremum`),
+    `impulse` and `positive_impulse` (Pa s) over `impulse_window` (s, on the history's
+    own clock), `scale` (Pa), the pulse's range ``max |p - p0|`` after the onset, and
+    `threshold` (Pa), the prominence a maximum or minimum needed."""
+
+    onset: float
+    start: float
+    spike: Extremum
+    trough: Extremum
+    water_hammer: Extremum
+    impulse: float
+    positive_impulse: float
+    impulse_window: tuple[float, float]
+    scale: float
+    threshold: float
+
+    def covering_time(self, margin: float = 0.25) -> float | None:
+        """A run length (s, from the record's start) that covers this pulse: the last
+        feature found, plus `margin` (-) of its time from the onset. None when a feature is
+        flagged ``at_edge`` or none was found: the record was too short, run longer."""
+        found = [e for e in (self.spike, self.trough, self.water_hammer) if e.found]
+        edge = any(e.at_edge for e in (self.spike, self.trough, self.water_hammer))
+        if edge or not found:
+            return None
+        last = max(found, key=lambda e: e.time)
+        return last.time + margin * last.time_from_onset
+
+    def summary(self, sensor: str) -> dict:
+        """The flat ``results.h5`` summary entries of these features for `sensor`:
+        ``{spike,trough,water_hammer}_{pressure,time,time_from_onset,rise,at_edge}_<sensor>``
+        and ``impulse_<sensor>``, ``positive_impulse_<sensor>`` (SI; absent values NaN,
+        flags 0/1)."""
+        out = {}
+        for name in ("spike", "trough", "water_hammer"):
+            e = getattr(self, name)
+            out[f"{name}_pressure_{sensor}"] = e.value
+            out[f"{name}_time_{sensor}"] = e.time
+            out[f"{name}_time_from_onset_{sensor}"] = e.time_from_onset
+            out[f"{name}_rise_{sensor}"] = e.rise
+            out[f"{name}_at_edge_{sensor}"] = int(e.at_edge)
+        out[f"impulse_{sensor}"] = self.impulse
+        out[f"positive_impulse_{sensor}"] = self.positive_impulse
+        return out
+
+
+def _check(t, p):
+    t = np.asarray(t, float)
+    p = np.asarray(p, float)
+    if t.ndim != 1 or t.shape != p.shape or t.size < 3:
+        raise InputError("t, p", (t.shape, p.shape), "two 1-D arrays of one length >= 3")
+    if not (np.all(np.isfinite(t)) and np.all(np.diff(t) >= 0)):
+        raise InputError("t", "not finite or decreasing", "finite, non-decreasing times (s)")
+    if not np.all(np.isfinite(p)):
+        raise InputError("p", "not finite", "finite pressures (Pa)")
+    return t, p
+
+
+def pressure_onset(t, p, onset_drop: float = ONSET_DROP) -> float | None:
+    """The first time (s) that `p` falls below its running maximum by `onset_drop` (-) of
+    that maximum, or None (rule point 1)."""
+    t, p = _check(t, p)
+    if not 0 < onset_drop < 1:
+        raise InputError("onset_drop", onset_drop, "0 < onset_drop < 1")
+    low = np.flatnonzero(p < (1.0 - onset_drop) * np.maximum.accumulate(p))
+    return float(t[low[0]]) if low.size else None
+
+
+def impulse(t, p, window, p_ref) -> tuple[float, float]:
+    """``(int (p - p_ref) dt, int max(p - p_ref, 0) dt)`` (Pa s) over ``window = (a, b)``
+    (s), the trapezoid rule on the samples with each interval clipped to the window (the
+    linear interpolant's integral, so the result is continuous in the window's ends)."""
+    t = np.asarray(t, float)
+    f = np.asarray(p, float) - p_ref
+    a, b = float(window[0]), float(window[1])
+    t0, t1, f0, f1 = t[:-1], t[1:], f[:-1], f[1:]
+    lo, hi = np.clip(t0, a, b), np.clip(t1, a, b)
+    span = np.where(t1 > t0, t1 - t0, 1.0)
+    fa = f0 + (f1 - f0) * (lo - t0) / span
+    fb = f0 + (f1 - f0) * (hi - t0) / span
+    net = float(np.sum(0.5 * (fa + fb) * (hi - lo)))
+    # the positive part of a linear piece: split it where it crosses zero
+    cross = (fa * fb < 0) & (hi > lo)
+    tz = np.where(cross, lo + (hi - lo) * fa / np.where(cross, fa - fb, 1.0), hi)
+    pos_a = np.where(fa > 0, 0.5 * fa * (tz - lo), 0.0)
+    pos_b = np.where(fb > 0, 0.5 * fb * (hi - tz), 0.0)
+    whole = (fa >= 0) & (fb >= 0)
+    pos = np.where(whole, 0.5 * (fa + fb) * (hi - lo), np.where(cross, pos_a + pos_b, 0.0))
+    return net, float(np.sum(pos))
+
+
+def pulse_features(
+    t,
+    p,
+    *,
+    onset: float | None = None,
+    prominence: float = PROMINENCE,
+    onset_drop: float = ONSET_DROP,
+    water_hammer: bool = True,
+    spike_within: float | None = None,
+    impulse_window: tuple[float, float] | None = None,
+) -> PulseFeatures:
+    """The collapse spike, cavitation trough, first water-hammer peak and impulse of one
+    sensor history (the rule of the module docstring).
+
+    **Arguments:**
+
+    - `t` ``(n,)`` (s), `p` ``(n,)`` (Pa, absolute): the history, times non-decreasing.
+    - `onset` (s): the collapse onset; None: from the pressure (`onset_drop`).
+    - `prominence` (-): the prominence an extremum needs, a fraction of the pulse's range.
+    - `onset_drop` (-): the pressure rule's drop below the running maximum.
+    - `water_hammer`: look for a water-hammer peak (False in the free field: no column).
+    - `spike_within` (s): only a maximum this soon after the onset is the spike (None: any).
+    - `impulse_window` ``(a, b)`` (s, on the clock of `t`): default (onset, end).
+
+    `onset` and `impulse_window` are on the clock of `t`; each feature's `time` is from the
+    record's start ``t[0]``, its `time_from_onset` from `onset`.
+
+    Bad input raises :class:`~jaximplode.errors.InputError`.
+    """
+    t, p = _check(t, p)
+    if not 0 < prominence < 1:
+        raise InputError("prominence", prominence, "0 < prominence < 1")
+    if spike_within is not None and not spike_within > 0:
+        raise InputError("spike_within", spike_within, "> 0 s or None")
+    p0 = float(p[0])
+    if onset is None or not math.isfinite(onset):
+        onset = pressure_onset(t, p, onset_drop)
+    t_start = float(t[0])
+    window = impulse_window
+    if window is None:
+        window = (t_start if onset is None else onset, float(t[-1]))
+    elif not (len(window) == 2 and window[0] <= window[1]):
+        raise InputError("impulse_window", window, "(a, b) with a <= b (s)")
+    net, pos = impulse(t, p, window, p0)
+    none = Extremum()
+    if onset is None:
+        return PulseFeatures(NAN, p0, none, none, none, net, pos, tuple(window), NAN, NAN)
+    i0 = int(np.searchsorted(t, onset, side="left"))
+    seg = p[i0:]
+    scale = float(np.max(np.abs(seg - p0))) if seg.size else 0.0
+    thr = prominence * scale
+
+    def at(j: int) -> Extremum:
+        i = i0 + int(j)
+        dt = float(t[i] - t_start)
+        return Extremum(float(p[i]), dt, float(t[i] - onset), float(p[i] - p0), i)
+
+    def edge(lo: int, maximum: bool) -> Extremum:
+        """Absent; flagged when the extreme of ``seg[lo:]`` is its last sample."""
+        rest = seg[lo:] if maximum else -seg[lo:]
+        return Extremum(at_edge=bool(rest.size > 1 and int(np.argmax(rest)) == rest.size - 1))
+
+    if seg.size < 3 or scale == 0.0:
+        return PulseFeatures(onset, p0, none, none, none, net, pos, tuple(window), scale, thr)
+    M = prominent_maxima(seg, thr)
+    m = prominent_minima(seg, thr)
+    up = M[seg[M] > p0]
+    if spike_within is not None:
+        up = up[t[i0 + up] - onset <= spike_within]
+    if up.size:
+        s = int(up[0])
+        spike = at(s)
+    else:
+        s = 0
+        spike = edge(0, True) if spike_within is None else none
+    hammer = none
+    end = seg.size  # the trough's search ends before this sample
+    if water_hammer:
+        dips = m[(m > s) & (seg[m] < p0)]
+        if dips.size:
+            after = M[M > dips[0]]
+            if after.size:
+                hammer = at(int(after[0]))
+                end = int(after[0])
+            else:
+                hammer = edge(int(dips[0]), True)
+    if not hammer.found:
+        nxt = M[M > s]
+        end = int(nxt[0]) if nxt.size else seg.size
+    lo = s + 1 if spike.found else 0
+    if end - lo >= 1:
+        j = lo + int(np.argmin(seg[lo:end]))
+        trough = edge(lo, False) if j == seg.size - 1 else at(j)
+    else:
+        trough = none
+    return PulseFeatures(onset, p0, spike, trough, hammer, net, pos, tuple(window), scale, thr)
