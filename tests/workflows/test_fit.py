@@ -8,7 +8,7 @@
   start 50 % off, is recovered within 10 % and 2 sigma, and its figures are written; bad
   records and keys exit 2 (``jaximplode fit``) or raise ``InputError`` before any compile.
 - slow: the shell alone on the predictor's volume-controlled ramp (its load pressure the
-  sensor) recovers its wall and the offset; the coupled fit of the coarse free-field
+  sensor) recovers its wall; the coupled fit of the coarse free-field
   specimen to a record of its own model; the acceptance run (``benchmarks/fit.py``: a
   record made finer, fitted on the coarse model).
 """
@@ -189,24 +189,25 @@ SHELL_SETS = (
 
 
 @pytest.mark.slow
-def test_shell_ramp_fit_recovers_the_wall_and_the_offset():
+def test_shell_ramp_fit_recovers_the_wall():
     """The shell alone (its compile alone takes about a minute on two cores, hence slow):
-    a record with 2 % noise and an offset, fitted from a wall 50 % thicker."""
+    a record with 2 % noise, fitted from a wall 50 % thicker. No offset: the ramp's load is
+    piecewise linear in time, so a shift in time and a change of the wall's stiffness look
+    alike to it (the offset is the pulse's and the coupled fits')."""
     truth = _ShellRamp()
     h = jax.jit(truth.trace)(truth.nominal_params)
     tm, pm = np.asarray(h["t"]), np.asarray(h["sensors"][:, 0])
-    tau = 0.02 * tm[-1]
     t = np.linspace(0.1 * tm[-1], 0.9 * tm[-1], 120)
-    clean = np.interp(t - tau, tm, pm)
+    clean = np.interp(t, tm, pm)
     p = clean + np.random.default_rng(3).normal(0.0, 0.02 * np.abs(clean).max(), t.size)
-    x_true = {"tube.thickness": _leaf(truth.nominal_params, "tube.thickness"), "offset": tau}
+    v = _leaf(truth.nominal_params, "tube.thickness")
     # the same ramp (the record's protocol), from a start 50 % off
-    x0 = {"tube.thickness": 1.5 * x_true["tube.thickness"], "offset": 0.5 * tau}
-    res = fit(truth, t, p, params=("tube.thickness",), x0=x0, max_steps=25)
+    x0 = {"tube.thickness": 1.5 * v}
+    res = fit(truth, t, p, params=("tube.thickness",), fit_offset=False, x0=x0, max_steps=25)
     print(f"\n{res.estimate}\nsigma {res.sigma}\n{res.not_identified}")
-    for k, v in x_true.items():
-        err = abs(res.estimate[k] - v)
-        assert res.identified[k] and err <= 0.1 * abs(v) and err <= 2.0 * res.sigma[k], k
+    err = abs(res.estimate["tube.thickness"] - v)
+    assert res.identified["tube.thickness"]
+    assert err <= 0.1 * v and err <= 2.0 * res.sigma["tube.thickness"]
 
 
 def _csv(path, text):
