@@ -8,10 +8,13 @@ from .build import build
 from .report import to_output
 
 
-def run(case, *, dtype="float32", progress=False) -> RunOutput:
+def run(case, *, dtype="float32", progress=False, checkpoint=None, resume=False) -> RunOutput:
     """Run a fluid case with the host driver (:func:`jaximplode.integrate.drive`). The
     status says why a run stopped short of ``run.t_end``: ``unphysical``, ``max-steps``,
-    ``stalled`` (a time step that no longer advances the time) or ``interrupted``."""
+    ``stalled`` (a time step that no longer advances the time) or ``interrupted``.
+    `checkpoint` (a :class:`jaximplode.checkpoint.RunCheckpoint`, or None) and `resume`
+    as for :func:`~jaximplode.integrate.drive`: a resumed run rebuilds its start from the
+    case and continues from the checkpoint."""
     from ...integrate import FluidSystem, drive
     from ...simulate import diagnose, diagnose_stall
 
@@ -29,6 +32,8 @@ def run(case, *, dtype="float32", progress=False) -> RunOutput:
             max_steps=opts["max_steps"],
             progress=progress,
             desc="fluid",
+            checkpoint=checkpoint,
+            resume=resume,
         )
     except KeyboardInterrupt as exc:
         res = exc.args[0]

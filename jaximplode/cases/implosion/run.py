@@ -34,13 +34,26 @@ from .report import to_output
 from .validate import validate
 
 
-def run_coupled(cs, state, sensors, *, t_end, snapshots, block_steps, max_steps, progress=False):
+def run_coupled(
+    cs,
+    state,
+    sensors,
+    *,
+    t_end,
+    snapshots,
+    block_steps,
+    max_steps,
+    progress=False,
+    checkpoint=None,
+    resume=False,
+):
     """Host loop over jitted blocks of coupled steps (:func:`jaximplode.integrate.drive`):
     stops at `t_end` (s), at a failure, at `max_steps` or where the time step stops
     advancing the time (the fluid state's result then ``MAX_STEPS`` or ``STALLED``);
     snapshots (fluid primitives, shell nodes) at `snapshots` times. Returns ``(state,
     history dict (the start and the valid steps), snapshots list of (t, prim, x))``; a
-    ``KeyboardInterrupt`` carries the partial results in ``args[0]``."""
+    ``KeyboardInterrupt`` carries the partial results in ``args[0]``. `checkpoint` and
+    `resume` as for :func:`~jaximplode.integrate.drive` (`state` is then the run's start)."""
     from ...coupling.coupled_polar import PolarCoupledSolver
     from ...integrate import CoupledPolarSystem, CoupledSystem
     from ...integrate.driver import drive_coded
@@ -58,6 +71,8 @@ def run_coupled(cs, state, sensors, *, t_end, snapshots, block_steps, max_steps,
         max_steps=max_steps,
         progress=progress,
         desc="implosion",
+        checkpoint=checkpoint,
+        resume=resume,
     )
     state = res.state
     return state, res.history, flat(res.snapshots)
@@ -71,11 +86,19 @@ def diagnose(cs, state) -> str:
     return fluid_diagnose(cs.fluid, state.fluid)
 
 
-def run(case, *, dtype="float32", progress=False, log=None) -> RunOutput:
+def run(
+    case, *, dtype="float32", progress=False, log=None, checkpoint=None, resume=False
+) -> RunOutput:
     """Calibrate (if asked), predict, then run the coupled implosion; a RunOutput. Its
     status says why a run stopped short of ``run.t_end`` (:func:`jaximplode.integrate.status_of`):
     ``unphysical``, ``max-steps``, ``stalled`` (a time step that no longer advances the
-    time) or ``interrupted``; ``no-collapse`` where it ran to the end without collapsing."""
+    time) or ``interrupted``; ``no-collapse`` where it ran to the end without collapsing.
+
+    `checkpoint` (a :class:`jaximplode.checkpoint.RunCheckpoint`, or None) and `resume`
+    checkpoint the coupled phase only: a resumed run redoes the calibration and the
+    predictor (deterministic, and a small part of a long run), then continues the coupled
+    run from the checkpoint. The predictor's pressure is stored in the checkpoint's
+    ``meta`` and must come out the same bits on resume."""
     import sys
 
     from ...integrate import status_of
@@ -129,6 +152,8 @@ def run(case, *, dtype="float32", progress=False, log=None) -> RunOutput:
     t_end = float(r["t_end"])
     snaps = [t_end * (i + 1) / int(r["snapshots"]) for i in range(int(r["snapshots"]))]
     status, diagnosis = "done", None
+    if checkpoint is not None:
+        checkpoint.meta["hold_pressure"] = p_hold
     t0 = time.perf_counter()
     try:
         state, H, S = run_coupled(
@@ -140,6 +165,8 @@ def run(case, *, dtype="float32", progress=False, log=None) -> RunOutput:
             block_steps=int(case["numerics"]["block_steps"]),
             max_steps=int(r["max_steps"]),
             progress=progress,
+            checkpoint=checkpoint,
+            resume=resume,
         )
     except KeyboardInterrupt as exc:
         state, H, S = exc.args[0]
