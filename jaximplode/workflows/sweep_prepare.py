@@ -19,6 +19,7 @@ import math
 import sys
 import time
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -201,28 +202,32 @@ def _fingerprint(*trees) -> str:
     return h.hexdigest()
 
 
-def _nominal_substeps(p, disc) -> int:
-    """The shell sub-steps per fluid step of a concrete build (the rule of
-    :func:`jaximplode.builders.coupled_solver` for ``shell_substeps = 0``)."""
+@eqx.filter_jit
+def _sizes(p, disc):
+    """The member's smallest radial and axial cells (m) at the counts of `disc` and its
+    shell's stable step (s): one compile for all members."""
     from ..builders import fluid_nodes, shell_model
 
-    _, zn, _, _ = fluid_nodes(p, disc)
-    dtf = disc.cfl * float(np.min(np.diff(np.asarray(zn)))) / float(p.water.C)
-    dts = float(shell_model(p, disc).stable_dt(disc.shell_safety))
-    return max(1, math.ceil(dtf / dts))
+    rn, zn, _, _ = fluid_nodes(p, disc)
+    dts = shell_model(p, disc).stable_dt(disc.shell_safety)
+    return jnp.min(jnp.diff(rn)), jnp.min(jnp.diff(zn)), dts
 
 
-def _first_step(p, disc, case, p_hold) -> float:
+def _nominal_substeps(p, disc, sizes) -> int:
+    """The shell sub-steps per fluid step of a concrete build (the rule of
+    :func:`jaximplode.builders.coupled_solver` for ``shell_substeps = 0``)."""
+    dtf = disc.cfl * float(sizes[1]) / float(p.water.C)
+    return max(1, math.ceil(dtf / float(sizes[2])))
+
+
+def _first_step(disc, case, p_hold, sizes) -> float:
     """The member's first fluid step (s): CFL over its smallest cell at the shared counts
     and the water's shock speed at 10 MPa or `p_hold` (the estimate of memory.py)."""
-    from ..builders import fluid_nodes
     from ..memory import _sound_speed
 
-    rn, zn, _, _ = fluid_nodes(p, disc)
-    h = min(float(np.min(np.diff(np.asarray(rn)))), float(np.min(np.diff(np.asarray(zn)))))
     w = case["water"]
     c = _sound_speed(w, float(w.get("rho0", 1000.0)), max(1e7, float(p_hold)))
-    return disc.cfl * h / c
+    return disc.cfl * min(float(sizes[0]), float(sizes[1])) / c
 
 
 def resolve(
@@ -291,15 +296,15 @@ def resolve(
                 "counts and numerical options cannot vary within one batch",
             )
         seen[f] = i
+    sizes = [_sizes(p.astype(dtype), ref) for p in ps]
     n_sub = ref.shell_substeps
     if n_sub <= 0:
-        n_sub = max(_nominal_substeps(p, ref) for p in ps)
+        n_sub = max(_nominal_substeps(p, ref, z) for p, z in zip(ps, sizes, strict=True))
     disc = ref.with_substeps(int(n_sub))
     t_end = float(ref_case["run"]["t_end"])
     if max_steps is None:
-        dt0 = min(
-            _first_step(p, disc, c, hold_pressure or 0.0) for p, c in zip(ps, cases, strict=True)
-        )
+        pairs = zip(cases, sizes, strict=True)
+        dt0 = min(_first_step(disc, c, hold_pressure or 0.0, z) for c, z in pairs)
         cap = int(ref_case["run"]["max_steps"])
         max_steps = int(min(cap, math.ceil(STEP_ALLOWANCE * t_end / dt0)))
     return Members(
@@ -340,7 +345,7 @@ def start(members: Members, *, progress: bool = False) -> Batch:
             pc.append(float(pred.collapse_pressure))
             ph.append(float(pred.collapse_pressure_absolute))
         else:
-            x0, hist0 = _reference_start(ps[i], disc)
+            x0, hist0 = _reference_start(ps[i].astype(members.dtype), disc)
             pc.append(math.nan)
             ph.append(members.hold_pressure)
         systems.append(ImplosionSystem(disc, cast(x0), jax.tree.map(cast, hist0), cast(ph[-1])))
@@ -366,16 +371,14 @@ def prepare(case, vary: dict, *, progress: bool = False, **kwargs) -> Batch:
     return start(resolve(case, vary, **kwargs), progress=progress)
 
 
+@eqx.filter_jit
 def _reference_start(p, disc):
     """The unloaded shell (m, its own frame) and its zero plastic history."""
     from ..builders import shell_model
     from ..shell.dynamics import PressureRamp, init_state
 
-    with jax.enable_x64(True):
-        q = p.astype("float64")
-        m = shell_model(q, dataclasses.replace(disc, dtype="float64"))
-        hist = init_state(m, PressureRamp(0.0), dt=1e-7).hist
-        return np.asarray(m.X), jax.tree.map(np.asarray, hist)
+    m = shell_model(p, disc)
+    return m.X, init_state(m, PressureRamp(0.0), dt=1e-7).hist
 
 
 def _static_error(case, sets, assignment, ref) -> InputError:
