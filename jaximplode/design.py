@@ -48,7 +48,7 @@ reads the traced run in those windows, so that::
     J = jax.jacfwd(lambda p: problem.pulse(p, windows).spike)(params)
 
 The run must cover the pulse: the default ``t_end`` is the case's ``run.t_end`` (6 ms for
-the built-in cases: past the coarse free field's spike, about 2.2 ms; the experiment as
+the built-in cases: past the coarse free field's spike, at 2.12 ms; the experiment as
 stated reaches its first water-hammer peak only after 6 ms, ``experiment-calibrated`` runs
 8 ms). A feature the run does not reach is flagged ``at_edge`` and its window left empty
 (its measures NaN); ``features.covering_time()`` gives the length that covers a nominal
@@ -289,21 +289,23 @@ class ImplosionDesign:
     def features(self, trace: dict, sensor: str | None = None, **rule):
         """Host side: ``(features, t, p)``, the
         :class:`~jaximplode.analysis.PulseFeatures` of a run's `trace` at `sensor` and the
-        history they were read from (its valid steps: `t` (s), `p` (Pa)). The onset is the
-        implosion report's (the mid-section's inner-most node moved in by
-        ``run.deflection`` of the radius); a water-hammer peak is looked for in the
+        history they were read from (its valid steps: `t` (s), `p` (Pa)). The onset and the
+        walls' contact are the implosion report's (the mid-section's inner-most node moved
+        in by ``run.deflection`` of the radius; within a wall thickness of the axis); a
+        water-hammer peak is looked for in the
         semi-confined set-up; `rule` goes to :func:`~jaximplode.analysis.pulse_features`
         (``prominence=``, ...)."""
         from .analysis import pulse_features
         from .cases.implosion.geometry import shell_geometry
-        from .cases.implosion.report import collapse_onset
+        from .cases.implosion.report import collapse_onset, contact_time
 
         j = self.sensor_index(sensor)
         v = np.asarray(trace["valid"], bool)
         H = {"t": np.asarray(trace["t"], float)[v], "r_min": np.asarray(trace["r_min"])[v]}
-        R = shell_geometry(self.case)[0]
+        R, thickness = shell_geometry(self.case)[:2]
         onset = collapse_onset(H, R, float(self.case["run"]["deflection"]))
         rule.setdefault("water_hammer", self.case["setup"]["kind"] == "semi-confined")
+        rule.setdefault("contact", contact_time(H, thickness))
         p = np.asarray(trace["sensors"], float)[v, j]
         return pulse_features(H["t"], p, onset=onset, **rule), H["t"], p
 

@@ -207,16 +207,15 @@ def pulse_windows(
     dtype=None,
 ) -> PulseWindows:
     """Host side: the :class:`PulseWindows` of a nominal run's `features` (from
-    :func:`~jaximplode.analysis.pulse_features` on the same `t` (s), `p` (Pa)). Each
-    maximum's window runs from the prominent minimum before it (or the onset) to the one
-    after it (or the record's end); the trough's from the spike (or the onset) to the
-    water-hammer peak (or the next prominent maximum, or the end); the impulse's is the
-    features' own. Between two neighbouring prominent minima lies one prominent maximum,
-    the highest sample there, so each window's hard extremum is the host's feature; this is
-    checked, and a window that fails is narrowed to the midpoints between its feature and
-    its ends. Widths (Pa): `smooth_fraction` (-) of the pulse's range ``features.scale``.
-    `sensor`: the column of ``trace["sensors"]`` the windows are for; `dtype`: the arrays'
-    (default JAX's default float)."""
+    :func:`~jaximplode.analysis.pulse_features` on the same `t` (s), `p` (Pa)). A maximum's
+    window runs from the prominent minimum before it (or the onset) to the one after it (or
+    the record's end); the trough's is its own search range (from the onset to the
+    water-hammer peak; without one, from the spike to the next prominent maximum); the
+    impulse's is the features' own. Each window's extreme sample is checked to be the
+    host's feature, and a window that fails is narrowed to the midpoints between its
+    feature and its ends. Widths (Pa): `smooth_fraction` (-) of the pulse's range
+    ``features.scale``. `sensor`: the column of ``trace["sensors"]`` the windows are for;
+    `dtype`: the arrays' (default JAX's default float)."""
     t = np.asarray(t, float)
     p = np.asarray(p, float)
     if not 0 < smooth_fraction < 1:
@@ -254,11 +253,13 @@ def pulse_windows(
         else:
             wins[name] = empty
     if f.trough.found:
-        lo = f.spike.index if f.spike.found else i0
-        after = M[M > f.trough.index]
-        hi = int(after[0]) if after.size else last
+        # the trough's own search range (pulse_features, point 5)
         if f.water_hammer.found:
-            hi = f.water_hammer.index
+            lo, hi = i0, f.water_hammer.index
+        else:
+            lo = f.spike.index if f.spike.found else i0
+            after = M[M > f.trough.index]
+            hi = int(after[0]) if after.size else last
         wins["trough"] = narrowed(f.trough.index, lo, hi, False)
     else:
         wins["trough"] = empty

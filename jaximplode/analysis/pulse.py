@@ -10,27 +10,31 @@ crushed tube; then the **first water-hammer peak** when the column is arrested. 
 field has spike and drawdown but no column, so no water hammer.
 
 **Rule** (:func:`pulse_features`; p0 the start value ``p[0]``, the hydrostatic level of a
-run that starts at rest):
+run that starts at rest; S the pulse's range ``max |p - p0|`` after the onset):
 
 1. The *onset* (s): given (the implosion report passes the shell's, the first time the
    mid-section's inner-most node has moved in by ``run.deflection`` of the radius), or from
    the pressure: the first time the history falls below its running maximum by
    `onset_drop` of that maximum (default 0.02: the drawdown of the collapse, against a
    loading that only rises).
-2. The *prominent extrema* after the onset: the local maxima and minima of the history
-   from the onset on whose topographic prominence (:mod:`jaximplode.analysis.prominence`,
-   scipy's ``peak_prominences``) is at least `prominence` times the pulse's range,
-   ``max |p - p0|`` after the onset (default 0.1; the number is a choice, not a standard:
-   well above the sample-to-sample ringing of the coarse coupled runs, well below each of
-   the three features of the measured trace, CASES.md, each more than a third of its
-   range). A record's last sample is never an extremum.
-3. The *collapse spike*: the first prominent maximum after the onset above p0 (within
-   `spike_within` s of the onset, if given).
-4. The *first water-hammer peak* (with `water_hammer`, the semi-confined set-up): the
-   first prominent maximum after the first prominent minimum below p0 that follows the
-   spike (or the onset, if there is no spike).
-5. The *cavitation trough*: the lowest sample between the spike (or the onset) and the
-   water-hammer peak (or, without one, the next prominent maximum, or the record's end).
+2. *Prominent extrema*: the local maxima and minima after the onset whose topographic
+   prominence (:mod:`jaximplode.analysis.prominence`, scipy's ``peak_prominences``) is at
+   least `prominence` S (default 0.05); *major* ones at least `major` S (default 0.25).
+   The numbers are choices, not standards: in the coarse coupled experiment the ringing on
+   the water hammer's rise reaches 0.12 S and the wall-contact bump 0.06 S, the water
+   hammer 1.3 S and the cavitation trough 0.34 S. A record's last sample is never an
+   extremum.
+3. The *collapse spike*: the first prominent maximum after the walls meet (`contact`, s:
+   the report passes the first time the mid-section's inner-most node is within a wall
+   thickness of the axis; default the onset), within `spike_within` s of `contact` if that
+   is given. In the free field it is the pulse's largest feature; at a confinement's wall
+   it may be a small bump on the water hammer's way up, or (a short, stiff tube) larger
+   than the water hammer.
+4. The *first water-hammer peak* (with `water_hammer`, the semi-confined set-up): the first
+   major maximum above p0 after the spike (without a spike, after `contact`).
+5. The *cavitation trough*: with a water-hammer peak, the lowest sample between the onset
+   and that peak (the validation tables' trough); otherwise the lowest sample between the
+   spike and the next prominent maximum (or the record's end): the dip after the spike.
 6. The *impulse* (Pa s): ``int (p - p0) dt`` over `impulse_window` (default from the onset
    to the record's end), the trapezoid rule on the samples, clipped at the window's ends;
    the positive impulse integrates ``max(p - p0, 0)`` alike. In the free field the net
@@ -38,10 +42,11 @@ run that starts at rest):
    ``p' = rho V''(t - r/c) / (4 pi r)``, integrates to ``rho V'`` at the ends, where the
    wall is at rest), so the positive impulse is the one that loads a neighbour.
 
-**At the edge.** A feature whose search ends at the record's end with the extreme value in
-its last sample (the pressure still rising, or falling, when the run stops) is flagged
-``at_edge`` and reported as absent (value NaN): the run is too short to show it, and its
-last sample is not a peak.
+**At the edge.** A feature not found whose search runs to the record's end is flagged
+``at_edge`` when the record does not come back from its search range's extreme by the
+prominence the feature needs (`major` S for the water hammer) before it ends: the pressure
+was still rising (or falling) when the run stopped, the feature may lie past the end, and
+the record's last samples are not reported as a peak (value NaN).
 
 Each :class:`Extremum` holds the value (Pa, absolute), its time from the start and from the
 onset (s) and its rise above p0 (Pa; negative for a trough). The traced, differentiable
@@ -56,13 +61,14 @@ import math
 import numpy as np
 
 from ..errors import InputError
-from .prominence import prominent_maxima, prominent_minima
+from .prominence import prominent_maxima
 
 __all__ = ["Extremum", "PulseFeatures", "pulse_features", "pressure_onset", "impulse"]
 
 NAN = float("nan")
 # defaults of the rule (module docstring, points 1 and 2)
-PROMINENCE = 0.1
+PROMINENCE = 0.05
+MAJOR = 0.25
 ONSET_DROP = 0.02
 
 
@@ -183,7 +189,9 @@ def pulse_features(
     p,
     *,
     onset: float | None = None,
+    contact: float | None = None,
     prominence: float = PROMINENCE,
+    major: float = MAJOR,
     onset_drop: float = ONSET_DROP,
     water_hammer: bool = True,
     spike_within: float | None = None,
@@ -196,20 +204,24 @@ def pulse_features(
 
     - `t` ``(n,)`` (s), `p` ``(n,)`` (Pa, absolute): the history, times non-decreasing.
     - `onset` (s): the collapse onset; None: from the pressure (`onset_drop`).
-    - `prominence` (-): the prominence an extremum needs, a fraction of the pulse's range.
+    - `contact` (s): the time the walls meet; None: the spike is looked for from the onset.
+    - `prominence`, `major` (-): the prominence of an extremum and of a major one, as
+      fractions of the pulse's range.
     - `onset_drop` (-): the pressure rule's drop below the running maximum.
     - `water_hammer`: look for a water-hammer peak (False in the free field: no column).
-    - `spike_within` (s): only a maximum this soon after the onset is the spike (None: any).
+    - `spike_within` (s): only a maximum this soon after `contact` (or the onset) is the
+      spike (None: any).
     - `impulse_window` ``(a, b)`` (s, on the clock of `t`): default (onset, end).
 
-    `onset` and `impulse_window` are on the clock of `t`; each feature's `time` is from the
-    record's start ``t[0]``, its `time_from_onset` from `onset`.
-
-    Bad input raises :class:`~jaximplode.errors.InputError`.
+    `onset`, `contact` and `impulse_window` are on the clock of `t`; each feature's `time`
+    is from the record's start ``t[0]``, its `time_from_onset` from `onset`. Bad input
+    raises :class:`~jaximplode.errors.InputError`.
     """
     t, p = _check(t, p)
     if not 0 < prominence < 1:
         raise InputError("prominence", prominence, "0 < prominence < 1")
+    if not prominence <= major < 1:
+        raise InputError("major", major, f"prominence = {prominence} <= major < 1")
     if spike_within is not None and not spike_within > 0:
         raise InputError("spike_within", spike_within, "> 0 s or None")
     p0 = float(p[0])
@@ -229,48 +241,48 @@ def pulse_features(
     seg = p[i0:]
     scale = float(np.max(np.abs(seg - p0))) if seg.size else 0.0
     thr = prominence * scale
+    if seg.size < 3 or scale == 0.0:
+        return PulseFeatures(onset, p0, none, none, none, net, pos, tuple(window), scale, thr)
 
     def at(j: int) -> Extremum:
         i = i0 + int(j)
         dt = float(t[i] - t_start)
         return Extremum(float(p[i]), dt, float(t[i] - onset), float(p[i] - p0), i)
 
-    def edge(lo: int, maximum: bool) -> Extremum:
-        """Absent; flagged when the extreme of ``seg[lo:]`` is its last sample."""
+    def edge(lo: int, maximum: bool, need: float) -> Extremum:
+        """Absent; flagged when the record does not come back from the extreme of
+        ``seg[lo:]`` by `need` (Pa) before it ends (the feature may lie past the end)."""
         rest = seg[lo:] if maximum else -seg[lo:]
-        return Extremum(at_edge=bool(rest.size > 1 and int(np.argmax(rest)) == rest.size - 1))
+        if rest.size < 2:
+            return Extremum()
+        k = int(np.argmax(rest))
+        return Extremum(at_edge=bool(rest[k] - np.min(rest[k:]) < need))
 
-    if seg.size < 3 or scale == 0.0:
-        return PulseFeatures(onset, p0, none, none, none, net, pos, tuple(window), scale, thr)
     M = prominent_maxima(seg, thr)
-    m = prominent_minima(seg, thr)
-    up = M[seg[M] > p0]
+    ts = t[i0:]
+    c0 = onset if contact is None or not math.isfinite(contact) else max(contact, onset)
+    lo = int(np.searchsorted(ts, c0, side="left"))
+    cand = M[M >= lo]
     if spike_within is not None:
-        up = up[t[i0 + up] - onset <= spike_within]
-    if up.size:
-        s = int(up[0])
-        spike = at(s)
-    else:
-        s = 0
-        spike = edge(0, True) if spike_within is None else none
+        cand = cand[ts[cand] - c0 <= spike_within]
+    spike = at(int(cand[0])) if cand.size else edge(lo, True, thr)
+    if spike_within is not None and not cand.size:
+        spike = none
     hammer = none
-    end = seg.size  # the trough's search ends before this sample
     if water_hammer:
-        dips = m[(m > s) & (seg[m] < p0)]
-        if dips.size:
-            after = M[M > dips[0]]
-            if after.size:
-                hammer = at(int(after[0]))
-                end = int(after[0])
-            else:
-                hammer = edge(int(dips[0]), True)
-    if not hammer.found:
-        nxt = M[M > s]
-        end = int(nxt[0]) if nxt.size else seg.size
-    lo = s + 1 if spike.found else 0
-    if end - lo >= 1:
-        j = lo + int(np.argmin(seg[lo:end]))
-        trough = edge(lo, False) if j == seg.size - 1 else at(j)
+        after = spike.index - i0 + 1 if spike.found else lo
+        big = prominent_maxima(seg, major * scale)
+        big = big[(seg[big] > p0) & (big >= after)]
+        hammer = at(int(big[0])) if big.size else edge(after, True, major * scale)
+    if hammer.found:
+        lo, hi = 0, hammer.index - i0
+    else:
+        lo = spike.index - i0 + 1 if spike.found else 0
+        nxt = M[M >= lo]
+        hi = int(nxt[0]) if nxt.size else seg.size
+    if hi - lo >= 1:
+        j = lo + int(np.argmin(seg[lo:hi]))
+        trough = edge(lo, False, thr) if j == seg.size - 1 else at(j)
     else:
         trough = none
     return PulseFeatures(onset, p0, spike, trough, hammer, net, pos, tuple(window), scale, thr)

@@ -1,12 +1,16 @@
 """The pulse's features on synthetic sensor histories (CI, no simulation).
 
 A confined trace (drawdown, collapse spike, cavitation trough, water-hammer peak) and a
-free-field one, each a sum of Gaussians with known extrema: the host rule
+free-field one, each a sum of Gaussians with known extrema, and a coupled run's record
+(``data/experiment_coarse_sensor2.npz``: sensor 2 of the coarse experiment of
+``test_pulse_gradients.py``, float64, every fourth step): the host rule
 (:func:`jaximplode.analysis.pulse_features`) finds each feature on its sample; a record cut
 short flags the peak it misses; the prominence is scipy's; the traced hard measures in the
 host's windows read the same numbers; the smooth measures bracket the hard ones and their
 gradients, like the hard ones', match central finite differences (float64).
 """
+
+import pathlib
 
 import jax
 import jax.numpy as jnp
@@ -22,7 +26,7 @@ from jaximplode.analysis import (
     pulse_windows,
 )
 from jaximplode.analysis.prominence import local_maxima, prominences
-from jaximplode.cases.implosion.report import pulse_summary
+from jaximplode.cases.implosion.report import collapse_onset, contact_time, pulse_summary
 from jaximplode.errors import InputError
 
 P0 = 3.7e6  # Pa, the hydrostatic start
@@ -87,6 +91,28 @@ def test_a_peak_past_the_record_is_flagged_not_reported():
     assert f.spike.at_edge and np.isnan(f.spike.value)
 
 
+def test_a_coupled_confined_record():
+    """The coarse experiment: onset 1.46 ms, the walls meet at 3.36 ms; the ringing on the
+    water hammer's way up (up to 0.12 of the range) is neither the spike nor the peak."""
+    d = np.load(pathlib.Path(__file__).parent / "data" / "experiment_coarse_sensor2.npz")
+    H = {"t": d["t"], "r_min": d["r_min"]}
+    onset = collapse_onset(H, 0.5 * (0.0381 - 0.00087), 0.1)
+    contact = contact_time(H, 0.00087)
+    f = pulse_features(d["t"], d["p"], onset=onset, contact=contact)
+    assert onset == pytest.approx(1.464e-3, abs=1e-5) and contact == pytest.approx(
+        3.36e-3, abs=1e-5
+    )
+    assert f.trough.value == pytest.approx(0.768e6, rel=1e-3)
+    assert f.trough.time == pytest.approx(2.262e-3, abs=1e-5)
+    assert f.spike.time == pytest.approx(3.590e-3, abs=1e-5) and f.spike.rise < 0
+    assert f.water_hammer.value == pytest.approx(11.257e6, rel=1e-3)
+    assert f.water_hammer.time_from_onset == pytest.approx(3.907e-3, abs=1e-5)
+    # the same record stopped on the water hammer's rise
+    n = int(np.searchsorted(d["t"], 5.0e-3))
+    g = pulse_features(d["t"][:n], d["p"][:n], onset=onset, contact=contact)
+    assert g.water_hammer.at_edge and np.isnan(g.water_hammer.value)
+
+
 def test_free_field_has_spike_and_trough_and_no_water_hammer():
     f = pulse_features(T, _free(T), onset=ONSET, water_hammer=False)
     assert f.spike.found and abs(f.spike.time - 1.5e-3) <= 4e-6
@@ -114,6 +140,7 @@ def test_pressure_onset_and_impulse():
     "kwargs, field",
     [
         ({"prominence": 0.0}, "prominence"),
+        ({"major": 0.01}, "major"),
         ({"spike_within": -1.0}, "spike_within"),
         ({"impulse_window": (2.0, 1.0)}, "impulse_window"),
     ],

@@ -34,11 +34,18 @@ def collapse_onset(H, radius, deflection):
     return float(H["t"][idx[0]]) if idx.size else None
 
 
-def pulse_summary(time, pressures: dict, onset, confined: bool) -> dict:
+def contact_time(H, thickness):
+    """First time (s) the mid-section's inner-most node is within a wall `thickness` (m) of
+    the axis (the walls' faces then within a thickness of each other), or None."""
+    idx = np.nonzero(H["r_min"] <= thickness)[0]
+    return float(H["t"][idx[0]]) if idx.size else None
+
+
+def pulse_summary(time, pressures: dict, onset, confined: bool, contact=None) -> dict:
     """The summary entries of :meth:`~jaximplode.analysis.PulseFeatures.summary` for each
     sensor of `pressures` (name: ``(n,)`` Pa, on `time` (s)), with the collapse `onset`
-    (s or None) and a water-hammer peak looked for where `confined`. A history that went
-    non-finite is read up to its last finite sample."""
+    and the walls' `contact` (s or None) and a water-hammer peak looked for where
+    `confined`. A history that went non-finite is read up to its last finite sample."""
     out = {}
     for name, p in pressures.items():
         p = np.asarray(p, float)
@@ -46,7 +53,7 @@ def pulse_summary(time, pressures: dict, onset, confined: bool) -> dict:
         n = int(bad[0]) if bad.size else p.size
         if n < 3:
             continue
-        f = pulse_features(time[:n], p[:n], onset=onset, water_hammer=confined)
+        f = pulse_features(time[:n], p[:n], onset=onset, contact=contact, water_hammer=confined)
         out.update(f.summary(name))
     return out
 
@@ -164,7 +171,7 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         summary[f"peak_rise_{n}"] = float(p[j] - p[0])
     pressures = {n: H["sensors"][:, i] for i, n in enumerate(sensors.names)}
     confined = case["setup"]["kind"] == "semi-confined"
-    summary.update(pulse_summary(time_, pressures, onset, confined))
+    summary.update(pulse_summary(time_, pressures, onset, confined, contact_time(H, t)))
     summary["max_shortening"] = float(np.max(H["shortening"]))
     summary["max_axial_drift"] = float(np.max(np.abs(H["axial_drift"])))
     m0 = float(H["fluid_mass"][0])
