@@ -23,6 +23,7 @@ import sys
 import tempfile
 import time
 
+from . import checkpoint_cli
 from .errors import InputError, UnphysicalError
 from .output import RESULT_FILES, RunOutput
 
@@ -50,7 +51,11 @@ MEMORY_HELP = (
 # Subcommands that live in their own modules (the research workflows): each module has
 # ``add_parser(sub)``, which adds its parser to the subparsers `sub` and sets ``func``.
 # Imported when the parser is built; their heavy imports stay inside their commands.
-_COMMAND_MODULES: tuple[str, ...] = ()
+_COMMAND_MODULES: tuple[str, ...] = (
+    "jaximplode.paraview",
+    "jaximplode.workflows.fit_cli",
+    "jaximplode.workflows.sweep_cli",
+)
 
 
 def _jsonable(value):
@@ -183,19 +188,37 @@ def _memory_budget(args):
 
 
 def _cmd_run(args) -> int:
+    from .checkpoint import CHECKPOINT_FILES, CHECKPOINT_NAME, stored_dtype
+    from .checkpoint_cli import resume_folder, sink_for
     from .config import dump_case
     from .io import atomic_write_text
     from .memory import check as check_memory
 
-    case, kind = _resolve(args.case, args.set)
+    if args.resume is not None:
+        outdir = resume_folder(args)
+        case, kind = _resolve(str(outdir / "case.toml"), [])
+    elif args.case is None:
+        raise InputError("CASE", None, "a built-in case name or a TOML case file (or --resume)")
+    else:
+        case, kind = _resolve(args.case, args.set)
     if kind.run is None:
         raise InputError("kind", kind.name, "a kind that can be run (try `jaximplode collapse`)")
-    check_memory(case, args.dtype, _memory_budget(args))
-    outdir = pathlib.Path(args.out) if args.out else pathlib.Path("runs") / case["name"]
-    _prepare_outdir(outdir, RESULT_FILES, args.overwrite)
+    run_params = inspect.signature(kind.run).parameters
+    if args.resume is not None and "resume" not in run_params:
+        raise InputError("--resume", args.resume, "a run of a kind with checkpoints")
     case_toml = dump_case(case)
-    atomic_write_text(outdir / "case.toml", case_toml)
+    if args.resume is not None and args.dtype is None:
+        args.dtype = stored_dtype(outdir / CHECKPOINT_NAME)
+    # a fluid case may name its own precision (numerics.dtype); --dtype overrides it
+    args.dtype = args.dtype or case.get("numerics", {}).get("dtype") or "float32"
+    check_memory(case, args.dtype, _memory_budget(args))
+    if args.resume is None:
+        outdir = pathlib.Path(args.out) if args.out else pathlib.Path("runs") / case["name"]
+        _prepare_outdir(outdir, RESULT_FILES + CHECKPOINT_FILES, args.overwrite)
+        atomic_write_text(outdir / "case.toml", case_toml)
     quiet = args.quiet or args.no_progress
+    sink = sink_for(args, outdir, case_toml) if "checkpoint" in run_params else None
+    ck_kw = {} if sink is None else {"checkpoint": sink, "resume": args.resume is not None}
 
     if args.dtype == "float64":
         import jax
@@ -205,7 +228,7 @@ def _cmd_run(args) -> int:
 
     t0 = time.perf_counter()
     try:
-        out = kind.run(case, dtype=args.dtype, progress=not quiet)
+        out = kind.run(case, dtype=args.dtype, progress=not quiet, **ck_kw)
     except KeyboardInterrupt as exc:
         wall = time.perf_counter() - t0
         partial = exc.args[0] if exc.args and isinstance(exc.args[0], RunOutput) else None
@@ -213,6 +236,8 @@ def _cmd_run(args) -> int:
             partial.status = "interrupted"
             _save(outdir, partial, case_toml, args.dtype, device, wall)
             print(f"interrupted: results up to then saved in {outdir}", file=sys.stderr)
+            if sink is not None and sink.exists():
+                print(f"continue it with: jaximplode run --resume {outdir}", file=sys.stderr)
         else:
             print("interrupted: nothing to save", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -222,6 +247,8 @@ def _cmd_run(args) -> int:
             exc.partial.status = "unphysical"
             exc.partial.diagnosis = exc.partial.diagnosis or exc.diagnosis
             _save(outdir, exc.partial, case_toml, args.dtype, device, wall)
+            if sink is not None:
+                sink.remove()
             print(
                 f"unphysical: {exc.diagnosis} (results up to then saved in {outdir})",
                 file=sys.stderr,
@@ -232,6 +259,8 @@ def _cmd_run(args) -> int:
     wall = time.perf_counter() - t0
 
     written = _save(outdir, out, case_toml, args.dtype, device, wall)
+    if sink is not None and out.status != "interrupted":
+        sink.remove()  # the run has ended and its results are saved
     # a run stopped short of its end time by a step limit or a time step that no longer
     # advances exits as an unphysical one does, its status and diagnosis saying why
     if out.status in ("unphysical", "max-steps", "stalled"):
@@ -321,14 +350,17 @@ def _parser() -> argparse.ArgumentParser:
         help="run a case",
         description="Run a case; write DIR/results.h5, DIR/case.toml and the plots.",
     )
-    p.add_argument("case", metavar="CASE", help="a built-in case name or a TOML case file")
+    p.add_argument(
+        "case", metavar="CASE", nargs="?", help="a built-in case name or a TOML case file"
+    )
     p.add_argument("--out", metavar="DIR", help="output folder (default: runs/<case name>)")
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], help=set_help)
     p.add_argument(
         "--dtype",
         choices=("float32", "float64"),
-        default="float32",
-        help="floating-point precision of the run (default: float32)",
+        default=None,
+        help="floating-point precision of the run (default: a fluid case's numerics.dtype, "
+        "else float32; with --resume, the checkpoint's)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress display on stderr")
     p.add_argument(
@@ -336,6 +368,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--overwrite", action="store_true", help=overwrite_help)
     p.add_argument("--max-memory", metavar="BYTES", help=memory_help)
+    checkpoint_cli.add_arguments(p)
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser(
@@ -372,6 +405,10 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, or a usage error (argparse exits 2)
         return int(exc.code or 0)
+    from .cache import enable_compilation_cache
+
+    # a second start of the same case reads its compiled executables from disk
+    enable_compilation_cache()
     try:
         return args.func(args)
     except InputError as exc:
