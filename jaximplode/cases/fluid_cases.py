@@ -112,7 +112,11 @@ register_case(
                 }
             ],
             "boundaries": {"r_lo": "axis", "r_hi": "nonreflecting", "far_pressure": 1.0e5},
-            "numerics": {"kapila": True},
+            # float64: in float32 the 1000:1 interface loses its air (the partial density
+            # clipped to zero in a cell that still holds 3e-3 of air by volume) and the run
+            # stops unphysical at t = 36 us of 110 us; float64 runs through the collapse
+            # (t_min within 0.3 % of Keller-Miksis, tests/fluid/test_bubble.py)
+            "numerics": {"kapila": True, "dtype": "float64"},
             "run": {"t_end": 110e-6, "snapshots": 5},
             "sensors": {"wall_2R0": [2.0e-3], "far_10R0": [10.0e-3]},
         },

@@ -68,7 +68,9 @@ class FluidModel(eqx.Module):
       water–air shock tube.
     - `alpha_eps`: volume fraction (-) below which a phase's density is not trusted and its
       reference density is used in the closure instead (default 1e-12); set well below the
-      trace fraction used for initial data (see `jaximplode.fluid.fill`).
+      trace fraction used for initial data (see `jaximplode.fluid.fill`). A phase whose
+      density is zero (its partial density clipped after a step) is treated the same way;
+      for an ideal gas this is the exact limit rho -> 0 of its closure terms.
     """
 
     materials: tuple
@@ -118,7 +120,9 @@ class FluidModel(eqx.Module):
     def _phase_rho_safe(self, rho_k, alpha):
         """Phase densities with trace phases replaced by the reference density."""
         ref = jnp.stack([jnp.broadcast_to(m.rho_ref, rho_k.shape[1:]) for m in self.materials])
-        ok = alpha > self.alpha_eps
+        # a phase present in volume whose partial density was clipped to zero has no
+        # density of its own: 0/0 in its closure (the ideal gas's xi = rho/((gamma-1) rho))
+        ok = (alpha > self.alpha_eps) & (rho_k > 0)
         return jnp.where(ok, rho_k, ref.astype(rho_k.dtype))
 
     def mixture_terms(self, rho_k, alpha):

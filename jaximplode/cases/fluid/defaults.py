@@ -19,7 +19,8 @@ Fields (all SI) — see docs/case-files.md (section "Kind `fluid`") for the full
   ``pressure_times`` (s) / ``pressure_values`` (Pa) for ``pressure`` faces.
 - ``numerics``: ``cfl``, ``reconstruction``, ``limiter``, ``riemann`` (``hllc`` |
   ``jump-scaled``), ``stepper``,
-  ``kapila``, ``alpha_min``, ``dt`` (0 = CFL), ``block_steps``.
+  ``kapila``, ``alpha_min``, ``dt`` (0 = CFL), ``block_steps``, ``dtype`` (``float32`` |
+  ``float64``: the precision ``jaximplode run`` uses unless ``--dtype`` is given).
 - ``run``: ``t_end`` (s), ``snapshots`` (count), ``max_steps``.
 - ``sensors.<name>``: position (m).
 """
@@ -32,6 +33,7 @@ from ...fluid.riemann import HLLC, JumpScaledHLLC
 from ...fluid.solver import SSPRK2, SSPRK3, ForwardEuler
 
 AXES = ("x", "y", "z", "r")
+DTYPES = ("float32", "float64")
 FACES = tuple(f"{a}_{s}" for a in AXES for s in ("lo", "hi"))
 
 FLUID_DEFAULTS = {
@@ -61,6 +63,7 @@ FLUID_DEFAULTS = {
         "alpha_min": 1.0e-6,
         "dt": 0.0,
         "block_steps": 100,
+        "dtype": "float32",
     },
     "run": {"t_end": 0.0, "snapshots": 5, "max_steps": 1_000_000},
     "sensors": {},

@@ -10,7 +10,7 @@ from ...checks import MAX_AXIS_CELLS, MAX_CELLS, finite_tree, integer
 from ...errors import InputError
 from .axes import grid_axes, scaled_cells
 from .build import build
-from .defaults import EOS_PARAMS
+from .defaults import DTYPES, EOS_PARAMS
 
 
 def validate(case):
@@ -41,6 +41,8 @@ def validate(case):
     integer("run.max_steps", case["run"]["max_steps"], 1)
     integer("run.snapshots", case["run"]["snapshots"], 0)
     integer("numerics.block_steps", case["numerics"]["block_steps"], 1)
+    if case["numerics"]["dtype"] not in DTYPES:
+        raise InputError("numerics.dtype", case["numerics"]["dtype"], " or ".join(DTYPES))
     build(case, dtype=None)
     lo = [float(case["grid"][a]["points"][0]) for a in names]
     hi = [float(case["grid"][a]["points"][-1]) for a in names]
