@@ -74,3 +74,5 @@ def test_cli_unknown_key_and_bad_value_exit_2(capsys, tmp_path):
     assert "numerics.cfll" in capsys.readouterr().err
     assert main(["run", "sod", "--out", str(tmp_path), "--set", "numerics.cfl=2"]) == 2
     assert "numerics.cfl" in capsys.readouterr().err
+    assert main(["run", "sod", "--out", str(tmp_path), "--set", "numerics.dtype=float16"]) == 2
+    assert "numerics.dtype" in capsys.readouterr().err
