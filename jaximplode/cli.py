@@ -259,6 +259,10 @@ def _cmd_run(args) -> int:
     wall = time.perf_counter() - t0
 
     written = _save(outdir, out, case_toml, args.dtype, device, wall)
+    if args.xdmf:
+        from .paraview import write_xdmf
+
+        written += write_xdmf(outdir / "results.h5")
     if sink is not None and out.status != "interrupted":
         sink.remove()  # the run has ended and its results are saved
     # a run stopped short of its end time by a step limit or a time step that no longer
@@ -368,6 +372,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--overwrite", action="store_true", help=overwrite_help)
     p.add_argument("--max-memory", metavar="BYTES", help=memory_help)
+    p.add_argument(
+        "--xdmf",
+        action="store_true",
+        help="also write ParaView files (fields.xdmf, shell.xdmf, paraview.h5; see "
+        "`jaximplode xdmf`)",
+    )
     checkpoint_cli.add_arguments(p)
     p.set_defaults(func=_cmd_run)
 

@@ -11,7 +11,8 @@ import dataclasses
 import numpy as np
 
 # The files a run writes into its output folder (what `jaximplode run --overwrite` replaces):
-# the results, the resolved case and the plots of jaximplode.plot.
+# the results, the resolved case, the plots of jaximplode.plot and the ParaView files of
+# jaximplode.paraview.
 RESULT_FILES = (
     "results.h5",
     "case.toml",
@@ -19,6 +20,9 @@ RESULT_FILES = (
     "energy.png",
     "fields.png",
     "implosion.png",
+    "fields.xdmf",
+    "shell.xdmf",
+    "paraview.h5",
 )
 
 

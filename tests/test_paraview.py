@@ -126,3 +126,22 @@ def test_xdmf_command(tmp_path, capsys):
     assert (tmp_path / "fields.xdmf").is_file()
     assert main(["xdmf", str(tmp_path / "nope.h5")]) == 2
     assert "results" in capsys.readouterr().err
+
+
+def test_run_xdmf_writes_files_meshio_reads(tmp_path):
+    from jaximplode.cli import main
+
+    out = tmp_path / "sod"
+    args = ["run", "sod", "--set", "grid.cells=40", "--quiet", "--out", str(out), "--xdmf"]
+    assert main(args) == 0
+    import h5py
+
+    with h5py.File(out / "results.h5") as f:
+        p_last = np.asarray(f["fields/pressure"][-1])
+    with meshio.xdmf.TimeSeriesReader(str(out / "fields.xdmf")) as reader:
+        reader.read_points_cells()
+        _, pdata, _ = reader.read_data(reader.num_steps - 1)
+    np.testing.assert_array_equal(pdata["pressure"], p_last)
+    # a rerun with --overwrite clears the ParaView files of the run before
+    assert main(args[:-1] + ["--overwrite"]) == 0
+    assert not (out / "fields.xdmf").exists()
