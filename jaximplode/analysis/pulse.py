@@ -76,8 +76,8 @@ ONSET_DROP = 0.02
 class Extremum:
     """One feature of a pulse: `value` (Pa, absolute), `time` (s from the record's start),
     `time_from_onset` (s), `rise` (Pa, ``value - p0``), `index` (its sample; -1 when
-    absent), `at_edge` (the search ended at the record's end on its extreme value: absent,
-    the record too short). Absent features hold NaN."""
+    absent), `at_edge` (not found, and the record ends before it comes back from its
+    search range's extreme: the feature may lie past the end). Absent features hold NaN."""
 
     value: float = NAN
     time: float = NAN
