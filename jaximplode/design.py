@@ -258,7 +258,9 @@ class ImplosionDesign:
     def peak_pressure(self, design: Design | Params, sensor: str | None = None) -> jax.Array:
         """The largest pressure (Pa, absolute) at `sensor` (a name of ``sensor_names``;
         default the first) over the run; NaN if the run went unphysical (nonzero result
-        code), so that an optimiser cannot take it for a value."""
+        code), so that an optimiser cannot take it for a value. A run that ends before the
+        walls meet has its loading plateau here, not the implosion's pulse: for the
+        collapse spike, trough and water hammer see :meth:`pulse`."""
         names = self.sensor_names
         if sensor is None:
             sensor = names[0]
