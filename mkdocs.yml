@@ -56,6 +56,9 @@ nav:
       - The shell: method/shell.md
       - The coupling: method/coupling.md
       - "Mode (a): 3D polar water": method/mode-a.md
+  - Workflows:
+      - Parameter sweeps: workflows.md
+      - Fits to a measured trace: workflows-fit.md
   - Verification: verification.md
   - Validation: validation.md
   - The reference cases' data: reference-cases.md
