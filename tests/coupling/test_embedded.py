@@ -11,6 +11,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from jaximplode.coupling import embedded_geometry, mix
 from jaximplode.coupling.coupled import advance_embedded
@@ -179,6 +180,7 @@ def test_cap_geometry_is_the_cylinder_and_a_state_at_rest_stays_at_rest():
     assert dp < 1e-10
 
 
+@pytest.mark.slow  # a minute or more of compile: kept out of CI for its time
 def test_moving_caps_conserve_mass_and_energy_equals_wall_work():
     """Both caps of a cylinder oscillate axially by +-1.6 cells at up to 25 m/s, crossing
     column faces: mass is conserved to round-off and the fluid's energy changes by exactly

@@ -4,6 +4,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from jaximplode.eos import IdealGas, StiffenedGas
 from jaximplode.fluid import boundary as B
@@ -41,6 +42,7 @@ def peak_pressure(ratio, gamma_air, checkpoint=True, n_blocks=10):
     return jnp.max(sol.history["sensors"][:, 0]), sol
 
 
+@pytest.mark.slow  # a minute or more of compile: kept out of CI for its time
 def test_gradient_of_peak_pressure_matches_central_differences():
     ratio, gam = 20.0, 1.4
     f = lambda r, g: peak_pressure(r, g)[0]

@@ -57,10 +57,11 @@ def _state(solver, bubble):
 def test_uniform_state_at_rest_stays_uniform(geom, nd):
     s = _solver(_grid(geom, nd))
     U0 = _state(s, bubble=False)
-    st, _ = advance(s, s.init(U0), jnp.inf, Sensors(jnp.zeros((0, nd))), 20)
-    assert int(st.result) == 0 and int(st.step) == 20
+    # 30 steps, as the test below: one compile serves both
+    st, _ = advance(s, s.init(U0), jnp.inf, Sensors(jnp.zeros((0, nd))), 30)
+    assert int(st.result) == 0 and int(st.step) == 30
     q = s.model.cons_to_prim(st.U)
-    # Round-off: the water energy density is ~10 p, over 20 steps of 3 stages.
+    # Round-off: the water energy density is ~10 p, over 30 steps of 3 stages.
     assert float(jnp.max(jnp.abs(q[s.model.i_E] / 1e5 - 1))) < 1e-10
     assert float(jnp.max(jnp.abs(q[s.model.i_mom : s.model.i_mom + nd]))) < 1e-9
 

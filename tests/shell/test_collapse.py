@@ -73,6 +73,7 @@ def test_collapse_pressure_falls_with_eccentricity():
     assert np.all(np.diff(p) < 0)
 
 
+@pytest.mark.slow  # a minute or more of compile: kept out of CI for its time
 def test_mesh_convergence():
     ps = []
     for nt in (16, 24, 32):

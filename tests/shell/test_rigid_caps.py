@@ -14,6 +14,7 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from jaximplode.coupling.added_mass import AddedMass
 from jaximplode.coupling.coupled import impedance_kick
@@ -90,6 +91,7 @@ def test_explicit_step_keeps_the_end_rings_planar():
     assert spread["free"] > 1e-9
 
 
+@pytest.mark.slow  # a minute or more of compile: kept out of CI for its time
 def test_static_path_with_rigid_caps_amplifies_its_own_buckling_mode():
     rigid = _tube("rigid")
     p_r, n_r, _ = linear_buckling(rigid)

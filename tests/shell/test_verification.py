@@ -94,6 +94,7 @@ def test_specimen_linear_buckling():
     assert abs(p / p_vm - 1) < 0.05
 
 
+@pytest.mark.slow  # a minute or more of compile: kept out of CI for its time
 def test_ring_buckling_gradient_is_cubic_in_thickness():
     """The long-tube limit (plane-strain ring): d ln p / d ln t = 3 and d ln p / d ln E = 1
     by AD through the eigenvalue, matching central differences."""
@@ -148,6 +149,7 @@ def test_buckling_is_differentiable_and_cubic_in_thickness():
     assert abs(float(gE * E0 / p0) - 1.0) < 1e-6
 
 
+@pytest.mark.slow  # a minute or more of compile: kept out of CI for its time
 def test_buckling_mode_imperfection():
     """A buckling-mode-shaped imperfection has the requested amplitude and lobe count."""
     from jaximplode.shell import buckling_mode, lobe_count
