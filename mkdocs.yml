@@ -56,6 +56,7 @@ nav:
       - The shell: method/shell.md
       - The coupling: method/coupling.md
       - "Mode (a): 3D polar water": method/mode-a.md
+      - "The pulse: spike, trough, water hammer": method/pulse.md
   - Workflows:
       - Parameter sweeps: workflows.md
       - Fits to a measured trace: workflows-fit.md
