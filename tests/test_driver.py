@@ -1,14 +1,10 @@
 """The host driver ``jaximplode.integrate.drive``: a run that stops before its end time is
 never ``done``.
 
-The default ``bubble-collapse`` run (float32) stopped at t = 10 us of 110 us and was
-reported done: in the bubble's interface cell the air's partial density had been clipped
-to exactly 0 at a volume fraction of 0.3 %, so the ideal gas's ``xi = rho / (Gamma rho)``
-was 0/0, the pressure and the sound speed NaN and the CFL step NaN, while the conserved
-state stayed finite (the step's checks look at that). A NaN step is not ``> 0``, so each
-step was a no-op that set no failure code, and the host loop took "no progress" for the
-end of a block and the run for done. Here the same state is made by hand in a small tube
-(fast); the full run is the slow test at the end.
+A state whose CFL step is not finite while its conserved state is (here a cell emptied of
+mass: both partial densities 0, so its velocity, pressure and sound speed are 0/0) makes
+every step a no-op that sets no failure code: a NaN step is not ``> 0``. The driver must
+call that ``stalled``, not take "no progress" for the end of the run.
 """
 
 import warnings
@@ -29,8 +25,8 @@ BLOCK = 5
 def _system(stall=False):
     solver, st0, sens = tube(simple=True)
     if stall:
-        # the air's partial density 0 where its volume fraction is 0.3: pressure NaN
-        U = st0.U.at[1, 30].set(0.0).at[4, 30].set(0.7)
+        # cell 30 emptied of mass (finite conserved state): velocity and pressure NaN
+        U = st0.U.at[0, 30].set(0.0).at[1, 30].set(0.0)
         st0 = solver.init(U)
     return FluidSystem(solver, sens), st0
 
@@ -104,10 +100,11 @@ def test_a_fluid_case_stopped_by_its_step_limit_is_not_done():
     assert "max_steps" in out.diagnosis and out.summary["final_time"] < 0.2
 
 
-@pytest.mark.slow  # 20 s: 5568 steps of the default case in a subprocess
-def test_default_bubble_collapse_run_is_not_reported_done(tmp_path):
-    """The command line's float32 run, in a process of its own: the tests' x64 setting
-    would change the run."""
+@pytest.mark.slow  # about 4 minutes: the default case, float64, in a subprocess
+def test_default_bubble_collapse_run_reaches_its_end_time(tmp_path):
+    """The command line's default run (the case's ``numerics.dtype``, float64), in a
+    process of its own: the tests' x64 setting is not the command line's. Measured: done
+    at 110 us in 237 s (float32 stops unphysical at 36 us, see the case's comment)."""
     import subprocess
     import sys
 
@@ -123,9 +120,7 @@ def test_default_bubble_collapse_run_is_not_reported_done(tmp_path):
     )
     print(f"\nexit {p.returncode}: {p.stderr.strip()[-400:]}")
     with h5py.File(out / "results.h5") as f:
-        status, t_last = f.attrs["status"], float(f["time"][-1])
-    # measured: stalled at t = 1.0005e-05 s after 5568 steps, cell (100,) at r = 1.005 mm
-    if t_last < 110e-6 * (1 - 1e-6):
-        assert status == "stalled" and p.returncode == 3 and "cell" in p.stderr
-    else:
-        assert status == "done" and p.returncode == 0
+        status, t_last, dtype = f.attrs["status"], float(f["time"][-1]), f.attrs["dtype"]
+    assert dtype == "float64"
+    assert status == "done" and p.returncode == 0
+    assert t_last == pytest.approx(110e-6, rel=1e-9)
