@@ -29,16 +29,15 @@ def metrics(dtype):
     from jaximplode.cases import implosion_kind as IK
     from jaximplode.cases.registry import KINDS
     from jaximplode.config import apply_overrides, resolve_case
-    from jaximplode.plot import implosion_markers
 
     case = copy.deepcopy(resolve_case(KINDS["implosion"], "experiment"))
     apply_overrides(case, SETS)
     out = IK.run(case, dtype=dtype)
-    p, t = out.sensors["sensor2"][1], out.time
-    i_tr, _ = implosion_markers(t, p, out.summary["collapse_time"])
+    p = out.sensors["sensor2"][1]
     return {
         "onset_s": float(out.summary["collapse_time"]),
-        "trough_Pa": float(p[i_tr]),
+        # the summary's cavitation trough (jaximplode.analysis.pulse_features)
+        "trough_Pa": float(out.summary["trough_pressure_sensor2"]),
         "p_end_Pa": float(p[-1]),
         "plastic_end_J": float(out.energy["shell_plastic"][-1]),
         "fluid_kinetic_end_J": float(out.energy["fluid_kinetic"][-1]),
