@@ -1,4 +1,4 @@
-"""Energy ledger of a coupled collapse through full wall contact (a diagnostic, not a test).
+"""Energy ledger of a coupled collapse through full wall contact (a diagnostic tool).
 
 The CI coupled-collapse case (CASES.md specimen in its confinement, 4.5 mm cells, 16 x 9
 shell) run on to 6 ms; prints the loading work, the fluid's energy change, the shell's
@@ -10,6 +10,8 @@ the same ledger from the file without running anything.
 
     python benchmarks/energy_ledger.py [--x64] [KEY=VALUE ...]
     python benchmarks/energy_ledger.py RESULTS.h5
+
+The balance is :func:`jaximplode.plot.balance`, the one ``energy.png`` draws.
 """
 
 import sys
@@ -19,6 +21,11 @@ import numpy as np
 
 
 def main(argv):
+    if len(argv) == 1 and argv[0].endswith(".h5"):
+        from jaximplode.io import read_results
+
+        d = read_results(argv[0])
+        return ledger(d["time"], d["energy"], d["totals"])
     x64 = "--x64" in argv
     extra = [a for a in argv if a != "--x64"]
     if x64:
@@ -38,25 +45,25 @@ def main(argv):
     case = apply_overrides(load_case("experiment"), sets)
     out = IK.run(case, dtype="float64" if x64 else "float32")
     print(f"status {out.status}, onset {out.summary.get('collapse_time')} s")
-    ledger(out.time, out.energy, out.totals)
+    return ledger(out.time, out.energy, out.totals)
 
 
 SHELL_KEYS = ("shell_strain", "shell_plastic", "shell_kinetic", "contact", "fluid_kinetic_lobes")
 
 
 def residual(E, T):
-    """The balance's residual history (J), loading work less the fluid's energy change, the
-    shell's energies, the air's and an elastic confinement's, and the largest loading work
-    (J) for scale."""
-    shell = sum(E[k] for k in SHELL_KEYS)
-    air = E["air_internal"] - E["air_internal"][0]
-    conf = E.get("confinement", np.zeros_like(air))  # an elastic confinement's wall + swell
-    res = (T["energy"] - T["energy"][0]) + (shell - shell[0]) + air + conf - E["external_work"]
-    return res, float(np.max(np.abs(E["external_work"])))
+    """The balance's residual history (J): the fluid's energy change, the shell's energies,
+    the air's and an elastic confinement's less the loading work; and the largest loading
+    work (J) for scale."""
+    from jaximplode.plot import balance
+
+    _, res, scale = balance(E, T)
+    return res, scale
 
 
 def ledger(time, E, T):
-    """Print the energy ledger of an implosion run's ``energy`` and ``totals`` histories."""
+    """Print the energy ledger of an implosion run's ``energy`` and ``totals`` histories;
+    return the largest |residual| over the largest |loading work|."""
     shell = sum(E[k] for k in SHELL_KEYS)
     air = E["air_internal"] - E["air_internal"][0]
     conf = E.get("confinement", np.zeros_like(air))  # an elastic confinement's wall + swell
@@ -87,13 +94,8 @@ def ledger(time, E, T):
             f"{own[i]:9.3f} {cross[i]:9.3f}"
         )
     print(f"max |residual| {np.max(np.abs(res)):.2f} J of {scale:.1f} J of loading work")
+    return float(np.max(np.abs(res))) / scale
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 2 and sys.argv[1].endswith(".h5"):
-        from jaximplode.io import read_results
-
-        d = read_results(sys.argv[1])
-        ledger(d["time"], d["energy"], d["totals"])
-    else:
-        main(sys.argv[1:])
+    main(sys.argv[1:])

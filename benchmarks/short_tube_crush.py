@@ -6,7 +6,7 @@ to the caps' dead load, and whether the final lobe count is mesh-converged. JSON
 stdout (float64, or ``--dtype float32``).
 
     python benchmarks/short_tube_crush.py [--mesh 32 17] [--cap-mass 0] [--load 1.1]
-        [--ends free|rigid] [--rows] [--dtype float32]
+        [--t-end 2.2e-4] [--ends free|rigid] [--rows] [--dtype float32]
 
 Each line also gives the energy residual (external work against strain + plastic +
 kinetic + contact energy, J) and the wall's self-crossings
@@ -22,8 +22,9 @@ import jax
 import numpy as np
 
 
-def main():
-    ap = argparse.ArgumentParser()
+def main(argv=None):
+    """Run the crush of the command line `argv`; print and return its rows (dicts)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mesh", type=int, nargs=2, default=[32, 17], help="n_theta n_z")
     ap.add_argument("--cap-mass", type=float, default=0.0, help="kg per cap")
     ap.add_argument("--load", type=float, default=1.1, help="times the 25 MPa collapse")
@@ -31,7 +32,7 @@ def main():
     ap.add_argument("--ends", default="free", choices=["free", "rigid"], help="ends.condition")
     ap.add_argument("--rows", action="store_true", help="the between-rows contact as well")
     ap.add_argument("--dtype", default="float64", choices=["float32", "float64"])
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     if args.dtype == "float64":
         jax.config.update("jax_enable_x64", True)
     from jaximplode.cases import implosion_kind as IK
@@ -52,6 +53,7 @@ def main():
     s = init_state(m, load, dt=dt)
     L0 = float(np.mean(s.x[:, -1, 2]) - np.mean(s.x[:, 0, 2]))
     every, n_save = int(np.ceil(2e-5 / dt / 10)), 10
+    rows = []
     while float(s.t) < args.t_end:
         s, h = simulate(m, s, load, dt=dt, n_save=n_save, save_every=every)
         row = {
@@ -73,6 +75,8 @@ def main():
             "dtype": args.dtype,
         }
         print(json.dumps(row), flush=True)
+        rows.append(row)
+    return rows
 
 
 if __name__ == "__main__":
