@@ -11,7 +11,7 @@ from its extreme, so the feature may lie past the end) is not marked; the legend
 fluid run marks its maximum and minimum, unless at the record's first or last sample; an
 implosion run that has not collapsed marks nothing.
 
-**The measurement** (the semi-confined experiment of Ikeda et al.; the data in
+**The measurement** (the semi-confined validation experiment; its data in
 ``docs/reference-cases.md``): the first water-hammer peak, 8.52 MPa (absolute) at sensor 2,
 between 2.5 and 4 ms after the collapse; drawn as a band over that window from the run's own
 collapse onset and a bar at 8.52 MPa. The overlay is drawn for a case with the experiment's
