@@ -336,13 +336,15 @@ def build_model(
     return shell_model(params, disc)
 
 
-def collapse(case: dict) -> dict:
+def collapse(case: dict, *, progress: bool = False) -> dict:
     """Structure-only collapse prediction of a shell case, as a JSON-ready dict:
     ``collapse_pressure_Pa`` (external overpressure over the initial internal pressure at the
     limit point), ``lobes``, ``buckling_pressure_linear_Pa`` and its ``lobes``, von Mises'
-    closed form, ``collapsed`` (whether the pressure fell past a peak), ``wall_time_s``."""
+    closed form, ``collapsed`` (whether the pressure fell past a peak), ``wall_time_s``.
+    `progress`: the predictor's compile and increments on stderr (no result changes)."""
     import jax
 
+    from jaximplode.progress import Progress
     from jaximplode.shell.buckling import von_mises_minimum
 
     t0 = time.perf_counter()
@@ -351,7 +353,13 @@ def collapse(case: dict) -> dict:
     ctx = jax.enable_x64(True) if x64 else _nullcontext()
     with ctx:
         model = build_model(case)
-        res = predict(model, case, linear=bool(case["solver"]["linear_buckling"]))
+        linear = bool(case["solver"]["linear_buckling"])
+        shown = Progress(progress)
+        if shown.enabled:
+            with shown.counter("predictor", **counted(case)) as tick:
+                res = predict(model, case, linear=linear, log=tick)
+        else:
+            res = predict(model, case, linear=linear)
     R, t, L = tube_geometry(case)
     mat = resolved_material(case)
     p_vm, n_vm = von_mises_minimum(mat["E"], mat["nu"], R, t, L)
@@ -396,17 +404,29 @@ def ramp_options(case) -> dict:
     )
 
 
-def predict(model, case, *, linear=False):
+def predict(model, case, *, linear=False, log=None):
     """Run the case's collapse predictor (``solver.method``: ``static`` path following, the
-    default, or ``dynamic`` relaxation) on `model`; a :class:`CollapseResult`."""
+    default, or ``dynamic`` relaxation) on `model`; a :class:`CollapseResult`. `log` as for
+    :func:`~jaximplode.shell.predict_collapse_static` (the static method's lines)."""
     from jaximplode.shell.collapse import predict_collapse
     from jaximplode.shell.static import predict_collapse_static
 
     if case["solver"].get("method", "static") == "static":
-        return predict_collapse_static(model, linear=linear, ramp=ramp_options(case))
+        return predict_collapse_static(model, linear=linear, ramp=ramp_options(case), log=log)
     return predict_collapse(
-        model, ramp=ramp_options(case), max_ramps=case["solver"]["max_ramps"], linear=linear
+        model,
+        ramp=ramp_options(case),
+        max_ramps=case["solver"]["max_ramps"],
+        linear=linear,
     )
+
+
+def counted(case) -> dict:
+    """How a predictor's progress counts its loop: ``unit`` and ``counts(msg)``, the lines
+    of :func:`predict`'s `log` that tick it (the static path's increments, the dynamic
+    ramp's chunks of steps)."""
+    unit = "increment" if case["solver"].get("method", "static") == "static" else "chunk"
+    return {"unit": unit, "counts": lambda msg: msg.startswith(f"{unit} ")}
 
 
 def x64_context(case):

@@ -2,8 +2,9 @@
 
 :func:`drive` runs :func:`~jaximplode.integrate.simulate` in jitted blocks of
 `block_steps` steps (one compile, reused), lands on each snapshot time, shows progress on
-stderr (tqdm), checks the result code between blocks and turns Ctrl-C into a
-``KeyboardInterrupt`` carrying the partial results. Host side only (numpy out).
+stderr (the compile's wall time, then a tqdm bar over the simulated time, then the steps
+taken: :mod:`jaximplode.progress`), checks the result code between blocks and turns Ctrl-C
+into a ``KeyboardInterrupt`` carrying the partial results. Host side only (numpy out).
 
 A run that stops before its end time is never ``"done"``: its status says why
 (``"unphysical"``, ``"max-steps"``, ``"stalled"``, ``"interrupted"``), with the result
@@ -33,6 +34,7 @@ import numpy as np
 
 from .. import results as R
 from ..errors import InputError
+from ..progress import Progress, seconds
 from .adjoint import ForwardAdjoint
 from .base import AbstractSystem
 from .saveat import SaveAt
@@ -176,8 +178,10 @@ def drive(
     :func:`~jaximplode.integrate.simulate`; `t1` the end time (s); `ts` the snapshot times
     (s; those outside ``(t0, t1]`` are dropped); `block_steps` the steps per jitted block
     (static; one compile); `max_steps` the step limit, checked between blocks (a run may
-    take up to ``block_steps - 1`` steps more); `progress` a tqdm bar on stderr; `desc`
-    its label; `checkpoint` a sink for :class:`DriveCheckpoint` s (see
+    take up to ``block_steps - 1`` steps more); `progress` progress on stderr (the
+    compile of the block, timed ahead of the first one; a bar over the simulated time; a
+    line with the steps taken), none of which changes a result; `desc` its label;
+    `checkpoint` a sink for :class:`DriveCheckpoint` s (see
     :class:`AbstractCheckpointSink`), or None; `resume` start from the sink's checkpoint
     (`state0` is then the run's start, the template the checkpoint is read against).
 
@@ -213,11 +217,20 @@ def drive(
         cur = _Cursor(ck.state, int(ck.n_steps), 1, len(snaps), int(ck.i_target))
     code = R.OK
     bar = None
-    if progress and t1 > t0:
+    shown = Progress(progress)
+
+    def start_display():
+        # the first block's compile as a phase of its own (the block reuses the
+        # executable), then the bar, whose time remaining is then that of the steps alone
+        if float(system.time(cur.state)) < t1:
+            first = jnp.asarray(targets[cur.i_target], t_dtype)
+            shown.compile(f"the {desc} step", _block, system, cur.state, first, block_steps)
+        if not (progress and t1 > t0):
+            return None
         from tqdm import tqdm
 
-        bar = tqdm(
-            total=100.0,
+        return tqdm(
+            total=100,
             desc=desc,
             file=sys.stderr,
             leave=False,
@@ -226,9 +239,13 @@ def drive(
 
     def show(t):
         if bar is not None:
-            # set from the time reached (no sum of increments to overshoot 100 %)
-            new = min(100.0, max(0.0, 100.0 * (t - t0) / (t1 - t0)))
-            bar.update(new - bar.n)
+            # the whole percent of the time reached, assigned (never a sum of float
+            # increments, which can end a hair past the total: tqdm then warns and shows a
+            # negative time remaining)
+            new = int(min(100.0, max(0.0, 100.0 * (t - t0) / (t1 - t0))))
+            if new != bar.n:
+                bar.n = new
+                bar.update(0)
 
     def snapshot_of(c):
         hist = _cat(chunks[: c.n_chunks])
@@ -253,8 +270,11 @@ def drive(
             _message(system, c.state, code, t1, c.n_steps),
         )
 
-    show(float(system.time(cur.state)))
+    wall0 = time.perf_counter()
     try:
+        bar = start_display()  # in the try: a Ctrl-C while compiling keeps the start
+        wall0 = time.perf_counter()
+        show(float(system.time(cur.state)))
         for i in range(cur.i_target, len(targets)):
             # the target as the state's dtype rounds it: reached means that value
             target = jnp.asarray(targets[i], t_dtype)
@@ -293,6 +313,11 @@ def drive(
             if code == R.OK and float(system.time(cur.state)) >= float(jnp.asarray(t1, t_dtype)):
                 show(t1)
             bar.close()
+    t_end = float(system.time(cur.state))
+    shown.line(
+        f"{desc}: {cur.n_steps} steps to t = {t_end:.4g} s of {t1:.4g} s in "
+        f"{seconds(time.perf_counter() - wall0)}"
+    )
     return partial(cur, code)
 
 

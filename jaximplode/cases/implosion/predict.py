@@ -20,7 +20,17 @@ from .. import shell_cases as SC
 from ..shell_cases import x64_context
 
 
-def predict(case, *, method=None):
+def predict_shown(case, progress, *, desc="predictor"):
+    """:func:`predict` with its loop (the static path's increments, the dynamic ramp's
+    chunks) counted on `progress` (a :class:`~jaximplode.progress.Progress`; disabled, the
+    plain :func:`predict`)."""
+    if not progress.enabled:
+        return predict(case)
+    with progress.counter(desc, **SC.counted(case)) as tick:
+        return predict(case, log=tick)
+
+
+def predict(case, *, method=None, log=None):
     """The structure-only collapse prediction of the case's tube: a
     :class:`~jaximplode.shell.CollapseResult` (positions in the shell's own frame).
 
@@ -29,7 +39,8 @@ def predict(case, *, method=None):
     stability (the coupled run then does the collapse, so no dynamic continuation), the same
     collapse pressure as ``jaximplode collapse``; or ``dynamic``, the relaxation ramp of
     :func:`~jaximplode.shell.predict_collapse` (a fixed number of steps, which the
-    design-gradient path differentiates)."""
+    design-gradient path differentiates). `log` as for
+    :func:`~jaximplode.shell.predict_collapse_static` (the static method's lines)."""
     from ...shell.collapse import predict_collapse
     from ...shell.static import StaticSettings, predict_collapse_static
 
@@ -42,20 +53,29 @@ def predict(case, *, method=None):
                 linear=False,
                 ramp=SC.ramp_options(case),
                 settings=StaticSettings(continue_dynamic=False),
+                log=log,
             )
         return predict_collapse(
-            model, ramp=SC.ramp_options(case), max_ramps=case["solver"]["max_ramps"], linear=False
+            model,
+            ramp=SC.ramp_options(case),
+            max_ramps=case["solver"]["max_ramps"],
+            linear=False,
         )
 
 
-def calibrate(case, *, log=None):
+def calibrate(case, *, log=None, progress=None):
     """Fit ``tube.thickness`` (outer diameter kept) so that the predictor collapses at
     ``calibration.target_collapse_pressure`` (Pa, overpressure): secant steps on
     ``ln p_c(ln t)``, started from the one-sided slope of two predictor runs
     ``calibration.slope_step`` (relative thickness step) apart. A secant and not the
     predictor's own derivative because the specimen's collapse is a loss of stability
     located by bisection, where the static path has no smooth maximum to differentiate.
+    `log` is given a line per step; `progress` (a :class:`~jaximplode.progress.Progress`,
+    or None) shows each predictor run's increments.
     Returns ``(thickness (m), list of (thickness, p_c, d ln p_c / d ln t))``."""
+    from ...progress import Progress
+
+    progress = progress or Progress(False)
     cal = case["calibration"]
     target = float(cal["target_collapse_pressure"])
     tol = float(cal["tolerance"])
@@ -64,7 +84,8 @@ def calibrate(case, *, log=None):
 
     def p_of(t):
         c["tube"]["thickness"] = t
-        return float(predict(c).collapse_pressure)
+        desc = f"calibration predictor (t = {t * 1e3:.5f} mm)"
+        return float(predict_shown(c, progress, desc=desc).collapse_pressure)
 
     t = float(case["tube"]["thickness"])
     p = p_of(t)

@@ -28,8 +28,9 @@ import jax
 from ... import results as RC
 from ...errors import InputError
 from ...output import RunOutput
+from ...progress import Progress
 from .build import build_coupled, riemann_solver
-from .predict import calibrate, predict
+from .predict import calibrate, predict_shown
 from .report import to_output
 from .validate import validate
 
@@ -98,12 +99,16 @@ def run(
     checkpoint the coupled phase only: a resumed run redoes the calibration and the
     predictor (deterministic, and a small part of a long run), then continues the coupled
     run from the checkpoint. The predictor's pressure is stored in the checkpoint's
-    ``meta`` and must come out the same bits on resume."""
-    import sys
+    ``meta`` and must come out the same bits on resume.
 
+    `progress`: each phase on stderr (the calibration's steps, the predictor's compile and
+    increments, the coupled model's build, the coupled step's compile, a bar over the
+    coupled run), none of which changes a result; `log` (default: those lines on stderr
+    where `progress`) is given the one-line messages."""
     from ...integrate import status_of
 
-    log = log or (lambda msg: print(msg, file=sys.stderr) if progress else None)
+    shown = Progress(progress)
+    log = log or shown
     t_wall = time.perf_counter()
     if dtype not in ("float32", "float64"):
         raise InputError("dtype", dtype, '"float32" or "float64"')
@@ -116,13 +121,14 @@ def run(
     case = copy.deepcopy(case)
     info = {}
     if float(case["calibration"]["target_collapse_pressure"]) > 0:
-        t_fit, hist = calibrate(case, log=log)
+        with shown.phase("calibration"):
+            t_fit, hist = calibrate(case, log=log, progress=shown)
         info["calibrated_thickness"] = t_fit
         info["calibration_iterations"] = len(hist)
         info["uncalibrated_thickness"] = float(case["tube"]["thickness"])
         case["tube"]["thickness"] = t_fit
     t0 = time.perf_counter()
-    pred = predict(case)
+    pred = predict_shown(case, shown)
     info["predictor_wall_time_s"] = time.perf_counter() - t0
     info["predictor_method"] = case["solver"].get("method", "static")
     if "status" in pred.history:
@@ -135,7 +141,8 @@ def run(
         )
     p_hold = float(pred.collapse_pressure_absolute)
     sp = pred.state_at_peak
-    cs, st0, sensors = build_coupled(case, dtype, sp.x, sp.hist, p_hold)
+    with shown.phase("building the coupled model"):
+        cs, st0, sensors = build_coupled(case, dtype, sp.x, sp.hist, p_hold)
     if case["coupling"]["fluid"] == "3d":
         from ...coupling.coupled_polar import to_polar
 
