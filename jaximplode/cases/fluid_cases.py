@@ -17,34 +17,52 @@ from .registry import BuiltinCase, register_case
 WATER_MG = {"eos": "mie-gruneisen", **EOS_PARAMS["mie-gruneisen"], "cutoff": 0.0}
 AIR = {"eos": "ideal-gas", "gamma": 1.4, "rho_ref": 1.3, "cutoff": 0.0}
 
+
+def _shock_tube(description, *, cells, materials, left, right, split, t_end, sensors):
+    """The overrides of a planar shock tube on [0, 1] m of `cells` uniform cells, at rest:
+    `left` and `right` are ``(material, density (kg/m^3), pressure (Pa))`` below and above
+    `split` (m), transmissive ends, four snapshots to `t_end` (s), `sensors` by name."""
+    (m_l, rho_l, p_l), (m_r, rho_r, p_r) = left, right
+    return {
+        "description": description,
+        "grid": {
+            "geometry": "planar",
+            "x": {"points": [0.0, 1.0], "cells": [cells], "ratios": [1.0]},
+        },
+        "materials": materials,
+        "initial": {"material": m_r, "density": rho_r, "pressure": p_r, "velocity": [0.0]},
+        "regions": [
+            {
+                "shape": "box",
+                "lo": [0.0],
+                "hi": [split],
+                "material": m_l,
+                "density": rho_l,
+                "pressure": p_l,
+                "velocity": [0.0],
+            }
+        ],
+        "boundaries": {"x_lo": "transmissive", "x_hi": "transmissive"},
+        "run": {"t_end": t_end, "snapshots": 4},
+        "sensors": sensors,
+    }
+
+
 register_case(
     BuiltinCase(
         name="sod",
         description="Sod shock tube, ideal gas, 1D planar (exact solution in the tests)",
         kind="fluid",
-        overrides={
-            "description": "Sod shock tube",
-            "grid": {
-                "geometry": "planar",
-                "x": {"points": [0.0, 1.0], "cells": [400], "ratios": [1.0]},
-            },
-            "materials": {"gas": {"eos": "ideal-gas", "gamma": 1.4, "rho_ref": 1.0}},
-            "initial": {"material": "gas", "density": 0.125, "pressure": 0.1, "velocity": [0.0]},
-            "regions": [
-                {
-                    "shape": "box",
-                    "lo": [0.0],
-                    "hi": [0.5],
-                    "material": "gas",
-                    "density": 1.0,
-                    "pressure": 1.0,
-                    "velocity": [0.0],
-                }
-            ],
-            "boundaries": {"x_lo": "transmissive", "x_hi": "transmissive"},
-            "run": {"t_end": 0.2, "snapshots": 4},
-            "sensors": {"mid": [0.5], "right": [0.8]},
-        },
+        overrides=_shock_tube(
+            "Sod shock tube",
+            cells=400,
+            materials={"gas": {"eos": "ideal-gas", "gamma": 1.4, "rho_ref": 1.0}},
+            left=("gas", 1.0, 1.0),
+            right=("gas", 0.125, 0.1),
+            split=0.5,
+            t_end=0.2,
+            sensors={"mid": [0.5], "right": [0.8]},
+        ),
     )
 )
 
@@ -53,32 +71,19 @@ register_case(
         name="water-air-shock-tube",
         description="water (stiffened gas, 1 GPa) | air (0.1 MPa) shock tube, 1D, t = 240 us",
         kind="fluid",
-        overrides={
-            "description": "Water-air shock tube (Saurel & Abgrall 1999)",
-            "grid": {
-                "geometry": "planar",
-                "x": {"points": [0.0, 1.0], "cells": [500], "ratios": [1.0]},
-            },
-            "materials": {
+        overrides=_shock_tube(
+            "Water-air shock tube (Saurel & Abgrall 1999)",
+            cells=500,
+            materials={
                 "water": {"eos": "stiffened-gas", "gamma": 4.4, "p_inf": 6.0e8, "rho_ref": 1000.0},
                 "air": {"eos": "ideal-gas", "gamma": 1.4, "rho_ref": 50.0},
             },
-            "initial": {"material": "air", "density": 50.0, "pressure": 1.0e5, "velocity": [0.0]},
-            "regions": [
-                {
-                    "shape": "box",
-                    "lo": [0.0],
-                    "hi": [0.7],
-                    "material": "water",
-                    "density": 1000.0,
-                    "pressure": 1.0e9,
-                    "velocity": [0.0],
-                }
-            ],
-            "boundaries": {"x_lo": "transmissive", "x_hi": "transmissive"},
-            "run": {"t_end": 240e-6, "snapshots": 4},
-            "sensors": {"water": [0.5], "air": [0.9]},
-        },
+            left=("water", 1000.0, 1.0e9),
+            right=("air", 50.0, 1.0e5),
+            split=0.7,
+            t_end=240e-6,
+            sensors={"water": [0.5], "air": [0.9]},
+        ),
     )
 )
 

@@ -13,6 +13,23 @@ MEASURED = {"ovality": 1.0e-4, "eccentricity": 0.0253}
 # which the per-section self-contact cannot stop (Al_150_2 with rigid caps:
 # docs/validation.md, "Float32 and a crushed short tube")
 RIGID_CAPS = {"condition": "rigid"}
+# CASES.md section 3: the 178 mm confinement closed at the base
+CONFINED = {"kind": "semi-confined", "confinement_inner_diameter": 0.178}
+
+
+def _specimen(description: str, setup: dict, **more) -> dict:
+    """The overrides of a case of the CASES.md specimen (tube, Al 6061-T6, the measured
+    imperfections, rigid caps) in `setup`, with the sections `more`."""
+    return {
+        "description": description,
+        "tube": dict(SPECIMEN_TUBE),
+        "material": {"name": "Al6061-T6"},
+        "imperfections": dict(MEASURED),
+        "ends": dict(RIGID_CAPS),
+        "setup": dict(setup),
+        **more,
+    }
+
 
 register_case(
     BuiltinCase(
@@ -20,14 +37,7 @@ register_case(
         description="CASES.md specimen (38.1 x 0.87 x 302 mm Al 6061-T6) imploding in open "
         "water; sensor 89 mm from the axis at mid-length",
         kind="implosion",
-        overrides={
-            "description": "CASES.md specimen in open water",
-            "tube": dict(SPECIMEN_TUBE),
-            "material": {"name": "Al6061-T6"},
-            "imperfections": dict(MEASURED),
-            "ends": dict(RIGID_CAPS),
-            "setup": {"kind": "free-field"},
-        },
+        overrides=_specimen("CASES.md specimen in open water", {"kind": "free-field"}),
     )
 )
 
@@ -37,14 +47,7 @@ register_case(
         description="CASES.md semi-confined validation experiment as stated (178 mm x 1270 mm "
         "confinement closed at the base, sensor 2 on its wall at 305 mm)",
         kind="implosion",
-        overrides={
-            "description": "CASES.md validation experiment, geometry as stated",
-            "tube": dict(SPECIMEN_TUBE),
-            "material": {"name": "Al6061-T6"},
-            "imperfections": dict(MEASURED),
-            "ends": dict(RIGID_CAPS),
-            "setup": {"kind": "semi-confined", "confinement_inner_diameter": 0.178},
-        },
+        overrides=_specimen("CASES.md validation experiment, geometry as stated", CONFINED),
     )
 )
 
@@ -54,18 +57,14 @@ register_case(
         description="the validation experiment with the wall thickness fitted by the "
         "simulator so that the tube collapses at the measured 3.59 MPa",
         kind="implosion",
-        overrides={
-            "description": "CASES.md validation experiment, thickness calibrated to 3.59 MPa",
-            "tube": dict(SPECIMEN_TUBE),
-            "material": {"name": "Al6061-T6"},
-            "imperfections": dict(MEASURED),
-            "ends": dict(RIGID_CAPS),
-            "setup": {"kind": "semi-confined", "confinement_inner_diameter": 0.178},
-            "calibration": {"target_collapse_pressure": 3.59e6},
+        overrides=_specimen(
+            "CASES.md validation experiment, thickness calibrated to 3.59 MPa",
+            CONFINED,
+            calibration={"target_collapse_pressure": 3.59e6},
             # the collapse starts at about 2.6 ms and its first water-hammer peak arrives
             # at 6.5 ms at sensor 2 (docs/validation.md, "The validation experiment, two runs")
-            "run": {"t_end": 0.008, "snapshots": 8},
-        },
+            run={"t_end": 0.008, "snapshots": 8},
+        ),
     )
 )
 
