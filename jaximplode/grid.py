@@ -192,12 +192,16 @@ class Grid(eqx.Module):
         """Cell volumes, shape `shape` (m^d, per radian/steradian in curvilinear geometry)."""
         vol = jnp.ones(self.shape)
         for a in range(self.ndim):
-            if a == 0 and self.radial:
-                _, w = self._radial_moments()
-            else:
-                w = self.widths(a)
-            vol = vol * self._bc(w, a)
+            vol = vol * self._bc(self._cell_measure(a), a)
         return vol
+
+    def _cell_measure(self, a: int, radial: bool = True) -> Array:
+        """Axis `a`'s factor of a cell volume (or of a face normal to another axis): the
+        radial moment of :meth:`_radial_moments` along a radial axis 0 (unless `radial` is
+        False), else the widths (m)."""
+        if a == 0 and self.radial and radial:
+            return self._radial_moments()[1]
+        return self.widths(a)
 
     def face_areas(self, a: int) -> Array:
         """Areas of the faces normal to axis `a`, broadcastable to the face array shape
@@ -210,11 +214,8 @@ class Grid(eqx.Module):
                     area = area * self._bc(fa, b)
             else:
                 # a polar grid's θ face is the flat strip Δr Δz
-                if b == 0 and self.radial and not (self.geometry == "polar" and a == 1):
-                    _, w = self._radial_moments()
-                else:
-                    w = self.widths(b)
-                area = area * self._bc(w, b)
+                flat = self.geometry == "polar" and a == 1
+                area = area * self._bc(self._cell_measure(b, radial=not flat), b)
         return area
 
     def lengths(self, a: int) -> Array:

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..errors import InputError
 from .prominence import prominent_maxima, prominent_minima
-from .pulse import PulseFeatures
+from .pulse import PulseFeatures, clipped_pieces
 
 __all__ = [
     "PulseWindows",
@@ -95,21 +95,9 @@ def window_impulse(t, p, valid, window, p_ref):
     :func:`jaximplode.analysis.pulse.impulse`). Intervals touching an invalid sample are
     left out."""
     a, b = (jax.lax.stop_gradient(w) for w in window)
-    f = p - p_ref
-    t0, t1, f0, f1 = t[:-1], t[1:], f[:-1], f[1:]
-    use = valid[:-1] & valid[1:] & (t1 > t0)
-    lo, hi = jnp.clip(t0, a, b), jnp.clip(t1, a, b)
-    span = jnp.where(use, t1 - t0, 1.0)
-    fa = f0 + (f1 - f0) * (lo - t0) / span
-    fb = f0 + (f1 - f0) * (hi - t0) / span
-    net = jnp.sum(jnp.where(use, 0.5 * (fa + fb) * (hi - lo), 0.0))
-    cross = (fa * fb < 0) & (hi > lo)
-    tz = jnp.where(cross, lo + (hi - lo) * fa / jnp.where(cross, fa - fb, 1.0), hi)
-    pos_a = jnp.where(fa > 0, 0.5 * fa * (tz - lo), 0.0)
-    pos_b = jnp.where(fb > 0, 0.5 * fb * (hi - tz), 0.0)
-    whole = (fa >= 0) & (fb >= 0)
-    pos = jnp.where(whole, 0.5 * (fa + fb) * (hi - lo), jnp.where(cross, pos_a + pos_b, 0.0))
-    return net, jnp.sum(jnp.where(use, pos, 0.0))
+    use = valid[:-1] & valid[1:] & (t[1:] > t[:-1])
+    net, pos = clipped_pieces(jnp, t, p - p_ref, a, b, use)
+    return jnp.sum(jnp.where(use, net, 0.0)), jnp.sum(jnp.where(use, pos, 0.0))
 
 
 class PulseWindows(eqx.Module):

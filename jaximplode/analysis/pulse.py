@@ -167,21 +167,30 @@ def impulse(t, p, window, p_ref) -> tuple[float, float]:
     linear interpolant's integral, so the result is continuous in the window's ends)."""
     t = np.asarray(t, float)
     f = np.asarray(p, float) - p_ref
-    a, b = float(window[0]), float(window[1])
+    net, pos = clipped_pieces(np, t, f, float(window[0]), float(window[1]), t[1:] > t[:-1])
+    return float(np.sum(net)), float(np.sum(pos))
+
+
+def clipped_pieces(xp, t, f, a, b, spanned):
+    """The pieces of the linear interpolant of ``f(t)`` clipped to ``[a, b]`` (s): ``(net,
+    positive)``, each piece's integral and the integral of its positive part (units of `f`
+    times s), one per interval. `xp` is ``numpy`` (host) or ``jax.numpy`` (traced);
+    `spanned` marks the intervals whose ends interpolate (the others take a unit span, and
+    their pieces are for the caller to drop)."""
     t0, t1, f0, f1 = t[:-1], t[1:], f[:-1], f[1:]
-    lo, hi = np.clip(t0, a, b), np.clip(t1, a, b)
-    span = np.where(t1 > t0, t1 - t0, 1.0)
+    lo, hi = xp.clip(t0, a, b), xp.clip(t1, a, b)
+    span = xp.where(spanned, t1 - t0, 1.0)
     fa = f0 + (f1 - f0) * (lo - t0) / span
     fb = f0 + (f1 - f0) * (hi - t0) / span
-    net = float(np.sum(0.5 * (fa + fb) * (hi - lo)))
+    net = 0.5 * (fa + fb) * (hi - lo)
     # the positive part of a linear piece: split it where it crosses zero
     cross = (fa * fb < 0) & (hi > lo)
-    tz = np.where(cross, lo + (hi - lo) * fa / np.where(cross, fa - fb, 1.0), hi)
-    pos_a = np.where(fa > 0, 0.5 * fa * (tz - lo), 0.0)
-    pos_b = np.where(fb > 0, 0.5 * fb * (hi - tz), 0.0)
+    tz = xp.where(cross, lo + (hi - lo) * fa / xp.where(cross, fa - fb, 1.0), hi)
+    pos_a = xp.where(fa > 0, 0.5 * fa * (tz - lo), 0.0)
+    pos_b = xp.where(fb > 0, 0.5 * fb * (hi - tz), 0.0)
     whole = (fa >= 0) & (fb >= 0)
-    pos = np.where(whole, 0.5 * (fa + fb) * (hi - lo), np.where(cross, pos_a + pos_b, 0.0))
-    return net, float(np.sum(pos))
+    pos = xp.where(whole, net, xp.where(cross, pos_a + pos_b, 0.0))
+    return net, pos
 
 
 def pulse_features(

@@ -24,8 +24,15 @@ from jax import lax
 from ..eos.base import as_leaf
 
 
-def _sl(x, start, stop, axis):
-    return lax.slice_in_dim(x, start, stop, axis=axis)
+def _layers(q, k: int, axis: int, side: int):
+    """The `k` layers of `q` next to its face `side` (0 low, 1 high) of array axis `axis`,
+    in array order."""
+    n = q.shape[axis]
+    return (
+        lax.slice_in_dim(q, 0, k, axis=axis)
+        if side == 0
+        else lax.slice_in_dim(q, n - k, n, axis=axis)
+    )
 
 
 class AbstractBoundary(eqx.Module):
@@ -33,6 +40,15 @@ class AbstractBoundary(eqx.Module):
     def ghosts(self, model, q, axis: int, side: int, t):
         """Two ghost layers beyond face `side` (0 low, 1 high) of array axis `axis`, ordered
         as they sit in the padded array. `q` are the interior primitives."""
+
+
+def history_at(values, times, t):
+    """A boundary's prescribed value at time `t` (s): `values` as they are where `times` is
+    empty (a constant), else piecewise linear through ``(times, values)``, held constant
+    outside them."""
+    if times.size == 0:
+        return values
+    return jnp.interp(t, times, values)
 
 
 def _flip_normal(model, g, axis):
@@ -53,13 +69,10 @@ class Wall(AbstractBoundary):
     times: object = eqx.field(converter=as_leaf, default=())
 
     def velocity_at(self, t):
-        if self.times.size == 0:
-            return self.velocity
-        return jnp.interp(t, self.times, self.velocity)
+        return history_at(self.velocity, self.times, t)
 
     def ghosts(self, model, q, axis, side, t):
-        n = q.shape[axis]
-        g = _sl(q, 0, 2, axis) if side == 0 else _sl(q, n - 2, n, axis)
+        g = _layers(q, 2, axis, side)
         g = _flip_normal(model, jnp.flip(g, axis=axis), axis)
         iu = model.i_mom + axis - 1
         return g.at[iu].add(2.0 * self.velocity_at(t))
@@ -77,8 +90,7 @@ class Transmissive(AbstractBoundary):
     """Zero-gradient outflow."""
 
     def ghosts(self, model, q, axis, side, t):
-        n = q.shape[axis]
-        e = _sl(q, 0, 1, axis) if side == 0 else _sl(q, n - 1, n, axis)
+        e = _layers(q, 1, axis, side)
         return jnp.concatenate([e, e], axis=axis)
 
 
@@ -86,8 +98,7 @@ class Periodic(AbstractBoundary):
     """Periodic wrap-around."""
 
     def ghosts(self, model, q, axis, side, t):
-        n = q.shape[axis]
-        return _sl(q, n - 2, n, axis) if side == 0 else _sl(q, 0, 2, axis)
+        return _layers(q, 2, axis, 1 - side)
 
 
 class Characteristic(AbstractBoundary):
@@ -106,13 +117,10 @@ class Characteristic(AbstractBoundary):
     u_far: object = eqx.field(converter=as_leaf, default=0.0)
 
     def pressure_at(self, t):
-        if self.times.size == 0:
-            return self.p_far
-        return jnp.interp(t, self.times, self.p_far)
+        return history_at(self.p_far, self.times, t)
 
     def ghosts(self, model, q, axis, side, t):
-        n = q.shape[axis]
-        e = _sl(q, 0, 1, axis) if side == 0 else _sl(q, n - 1, n, axis)
+        e = _layers(q, 1, axis, side)
         iu = model.i_mom + axis - 1
         ip = model.i_E
         s = -1.0 if side == 0 else 1.0
@@ -141,13 +149,10 @@ class Reservoir(AbstractBoundary):
     times: object = eqx.field(converter=as_leaf, default=())
 
     def pressure_at(self, t):
-        if self.times.size == 0:
-            return self.p_res
-        return jnp.interp(t, self.times, self.p_res)
+        return history_at(self.p_res, self.times, t)
 
     def ghosts(self, model, q, axis, side, t):
-        n = q.shape[axis]
-        e = _sl(q, 0, 1, axis) if side == 0 else _sl(q, n - 1, n, axis)
+        e = _layers(q, 1, axis, side)
         # the pressure mirrored about the reservoir's puts p_res on the face
         g = e.at[model.i_E].set(2.0 * self.pressure_at(t) - e[model.i_E])
         return jnp.concatenate([g, g], axis=axis)

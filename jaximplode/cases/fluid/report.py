@@ -9,6 +9,23 @@ import numpy as np
 from ...output import RunOutput
 
 
+def sensor_summary(names, pressures, time, *, rise: bool = False) -> dict:
+    """Each sensor's ``peak_pressure_NAME`` (Pa), ``peak_time_NAME`` (s) and
+    ``min_pressure_NAME`` (Pa) of the host histories `pressures` ``(n_t, n_sensors)`` at
+    `time` ``(n_t,)`` (s); with `rise` also ``peak_rise_NAME`` (Pa), the peak above the
+    first sample."""
+    out = {}
+    for i, n in enumerate(names):
+        p = pressures[:, i]
+        j = int(np.argmax(p))
+        out[f"peak_pressure_{n}"] = float(p[j])
+        out[f"peak_time_{n}"] = float(time[j])
+        out[f"min_pressure_{n}"] = float(np.min(p))
+        if rise:
+            out[f"peak_rise_{n}"] = float(p[j] - p[0])
+    return out
+
+
 def to_output(solver, sensors, state0, hist, snapshots, status, diagnosis) -> RunOutput:
     """The :class:`~jaximplode.output.RunOutput` of a fluid run: `hist` the reductions after
     the start (numpy), `snapshots` a list of ``(t (s), primitives)``."""
@@ -55,12 +72,7 @@ def to_output(solver, sensors, state0, hist, snapshots, status, diagnosis) -> Ru
         "final_time": float(time[-1]),
         "steps": int(len(time) - 1),
     }
-    for i, n in enumerate(sensors.names):
-        p = H["sensors"][:, i]
-        j = int(np.argmax(p))
-        summary[f"peak_pressure_{n}"] = float(p[j])
-        summary[f"peak_time_{n}"] = float(time[j])
-        summary[f"min_pressure_{n}"] = float(np.min(p))
+    summary.update(sensor_summary(sensors.names, H["sensors"], time))
     for k, n in enumerate(m.names):
         m0 = float(H["mass"][0, k])
         summary[f"mass_change_{n}"] = float((H["mass"][-1, k] - m0) / m0) if m0 else 0.0

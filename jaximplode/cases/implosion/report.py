@@ -18,6 +18,7 @@ import numpy as np
 from ...analysis import pulse_features
 from ...output import RunOutput
 from ...shell.enclosure import air_mass_change, wall_crossings
+from ..fluid.report import sensor_summary
 from .geometry import shell_geometry
 
 
@@ -160,15 +161,9 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         summary["air_mass_change"] = float("nan")
     if onset is not None:
         summary["collapse_time"] = onset
-    for i, n in enumerate(sensors.names):
-        p = H["sensors"][:, i]
-        j = int(np.argmax(p))
-        summary[f"peak_pressure_{n}"] = float(p[j])
-        summary[f"peak_time_{n}"] = float(time_[j])
-        summary[f"min_pressure_{n}"] = float(np.min(p))
-        # the peak as a dynamic (AC-coupled, piezoelectric) gauge records it: the rise above
-        # the sensor's pressure at the start of the dynamic run, the hydrostatic level
-        summary[f"peak_rise_{n}"] = float(p[j] - p[0])
+    # with the peak as a dynamic (AC-coupled, piezoelectric) gauge records it: the rise
+    # above the sensor's pressure at the start of the dynamic run, the hydrostatic level
+    summary.update(sensor_summary(sensors.names, H["sensors"], time_, rise=True))
     pressures = {n: H["sensors"][:, i] for i, n in enumerate(sensors.names)}
     confined = case["setup"]["kind"] == "semi-confined"
     summary.update(pulse_summary(time_, pressures, onset, confined, contact_time(H, t)))
