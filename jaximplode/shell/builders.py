@@ -124,7 +124,10 @@ def _with_reference_metrics(proto, X, thickness, cap_mass):
         if proto.end_axial == "held":
             free[:, 0, 2] = 0.0
             free[:, -1, 2] = 0.0
-        mass = mass.at[:, 0].add(cap_mass / n_theta).at[:, -1].add(cap_mass / n_theta)
+        # each node's share of a cap in the model's dtype, divided before it is rounded: a
+        # host cap mass (Params.from_case) is a float64 number in a float32 build
+        share = jnp.asarray(cap_mass / n_theta, dtype)
+        mass = mass.at[:, 0].add(share).at[:, -1].add(share)
     return eqx.tree_at(
         lambda m: (m.A_corner, m.w_corner, m.A_node, m.B_node, m.mass, m.free),
         proto,
