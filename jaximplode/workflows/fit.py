@@ -28,7 +28,6 @@ and identifiability of the estimates are :mod:`jaximplode.workflows.fit_report`'
 
 from __future__ import annotations
 
-import copy
 import math
 import pathlib
 import time
@@ -39,6 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import InputError
+from ._common import check_keys, get_leaf, implosion_case, with_leaves
 from .fit_report import FitResult, summarise
 
 __all__ = ["DEFAULT_PARAMS", "OFFSET", "fit", "read_trace", "check_record"]
@@ -115,33 +115,8 @@ def check_record(t, p, *, n_fitted: int = 1) -> tuple[np.ndarray, np.ndarray]:
     return t, p
 
 
-def _get(tree, key: str):
-    obj = tree
-    for part in key.split("."):
-        obj = getattr(obj, part)
-    return obj
-
-
 def _check_keys(base, keys) -> None:
-    if len(set(keys)) != len(keys) or not keys:
-        raise InputError("params", list(keys), "one or more distinct dotted parameter keys")
-    for key in keys:
-        if key == OFFSET:
-            raise InputError("params", key, "a Params leaf (the offset is fit_offset's)")
-        try:
-            leaf = _get(base, key)
-        except AttributeError:
-            raise InputError(
-                "params", key, "dotted paths of scalar Params leaves, e.g. tube.thickness"
-            ) from None
-        if not eqx.is_array(leaf) or jnp.shape(leaf) != ():
-            raise InputError("params", key, "a scalar leaf", hint=f"its shape is {np.shape(leaf)}")
-
-
-def _with(base, keys, values):
-    for key, v in zip(keys, values, strict=True):
-        base = eqx.tree_at(lambda p, k=key: _get(p, k), base, v)
-    return base
+    check_keys(base, keys, reserved=(OFFSET,))
 
 
 def _default_bounds(name: str, start: float, span: float) -> tuple[float, float]:
@@ -162,26 +137,16 @@ def _problem_of(problem_or_case, t_meas, offset_hi, keys, sensor, sets, dtype, o
             raise InputError("sets", list(sets), "none with a built problem (pass a case)")
         return problem_or_case
     from ..cases import implosion_kind as IK
-    from ..config import apply_overrides, check_unknown_keys, get_kind, load_case
     from ..design import ImplosionDesign
     from ..params import Params
 
-    if isinstance(problem_or_case, dict):
-        case = copy.deepcopy(problem_or_case)
-    elif isinstance(problem_or_case, str | pathlib.Path):
-        case = load_case(str(problem_or_case))
-    else:
+    if not isinstance(problem_or_case, dict | str | pathlib.Path):
         raise InputError(
             "problem_or_case",
             type(problem_or_case).__name__,
             "a case (name, TOML path, dict) or an object with trace() and nominal_params",
         )
-    apply_overrides(case, list(sets))
-    kind = get_kind(case.get("kind"))
-    if kind.name != "implosion":
-        raise InputError("kind", kind.name, '"implosion" (fit runs the coupled model)')
-    check_unknown_keys(case, kind)
-    IK.validate(case)
+    case = implosion_case(problem_or_case, sets, purpose="fit runs the coupled model")
     _check_keys(Params.from_case(case), keys)
     names = tuple(IK.sensor_table(case))
     if sensor is not None and sensor not in names:
@@ -195,7 +160,7 @@ def _problem_of(problem_or_case, t_meas, offset_hi, keys, sensor, sets, dtype, o
 def _curve(problem, keys, col, rise, base, x, t_meas):
     """The model at the record's times (traced): ``x`` holds the leaves, then the offset."""
     n = len(keys)
-    params = _with(base, keys, [x[i] for i in range(n)])
+    params = with_leaves(base, keys, [x[i] for i in range(n)])
     tau = x[n] if x.shape[0] > n else jnp.zeros((), x.dtype)
     h = problem.trace(params)
     t = jnp.asarray(h["t"])
@@ -295,8 +260,8 @@ def fit(
     if sensor not in sensor_names:
         raise InputError("sensor", sensor, ", ".join(sensor_names))
     col = sensor_names.index(sensor)
-    dt = jnp.asarray(_get(base, keys[0])).dtype
-    start = {k: float(_get(base, k)) for k in keys} | {OFFSET: 0.0}
+    dt = jnp.asarray(get_leaf(base, keys[0])).dtype
+    start = {k: float(get_leaf(base, k)) for k in keys} | {OFFSET: 0.0}
     start |= {k: float(v) for k, v in x0.items()}
     lo, hi, xs = [], [], []
     for k in names:
@@ -343,6 +308,10 @@ def fit(
     state = solver.init(fn, u, args, options, f_struct, aux_struct, tags)
     step = eqx.filter_jit(lambda u, s, a: solver.step(fn, u, a, options, s, tags))
 
+    if progress is not None:  # the step's compile as a line of its own (the loop reuses it)
+        from ..progress import Progress
+
+        Progress().compile("the fit step (the model and its Jacobian)", step, u, state, args)
     t0 = time.perf_counter()
     path, n_steps, n_acc = [], 0, 0
     while n_steps < max_steps:

@@ -16,20 +16,21 @@ import time
 
 import numpy as np
 
+from ._common import enable_x64, save_figure
+
 __all__ = ["add_parser", "plot_fit", "plot_path", "FIT_FILES"]
 
+
+# the subcommand's help texts (jaximplode.workflows._common.command_parser)
+_TEXTS = dict(
+    help="fit parameters of a case to a measured sensor trace",
+    description="Fit Params leaves (and the record's time offset) of an implosion case to "
+    "a measured sensor trace by Levenberg-Marquardt; write DIR/fit.json (estimates ± "
+    "sigma, covariance, correlation, identifiability), DIR/fit.png and DIR/fit_path.png.",
+    files="fit.json, fit.png and fit_path.png",
+)
+
 FIT_FILES = ("fit.json", "fit.png", "fit_path.png")
-
-
-def _save(fig, path) -> pathlib.Path:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    from ..io import atomic_path
-
-    FigureCanvasAgg(fig)
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png", dpi=120)
-    return pathlib.Path(path)
 
 
 def _label(res) -> str:
@@ -60,7 +61,7 @@ def plot_fit(res, path) -> pathlib.Path:
     ar.set_ylabel("fit - record (MPa)")
     ar.grid(alpha=0.3)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_path(res, path) -> pathlib.Path:
@@ -85,13 +86,14 @@ def plot_path(res, path) -> pathlib.Path:
     axes[-1].set_xlabel("accepted iterate")
     axes[-1].grid(alpha=0.3)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _cmd_fit(args) -> int:
     from ..cli import EXIT_OK, EXIT_UNPHYSICAL, _device, _dumps, _prepare_outdir, _resolve
     from ..errors import InputError
     from ..io import atomic_write_text
+    from ..progress import Progress
     from .fit import DEFAULT_PARAMS, fit, read_trace
 
     t, p = read_trace(args.trace)
@@ -101,10 +103,7 @@ def _cmd_fit(args) -> int:
         raise InputError("kind", kind.name, '"implosion" (fit runs the coupled model)')
     outdir = pathlib.Path(args.out) if args.out else pathlib.Path("runs") / f"{case['name']}-fit"
     _prepare_outdir(outdir, FIT_FILES, args.overwrite)
-    if args.dtype == "float64":
-        import jax
-
-        jax.config.update("jax_enable_x64", True)  # user-level choice, made by the CLI
+    enable_x64(args.dtype)
     progress = None
     if not args.quiet:
         progress = lambda e: print(
@@ -127,8 +126,9 @@ def _cmd_fit(args) -> int:
     summary["total_wall_time_s"] = time.perf_counter() - t0
     atomic_write_text(outdir / "fit.json", json.dumps(json.loads(_dumps(summary)), indent=1))
     try:
-        plot_fit(res, outdir / "fit.png")
-        plot_path(res, outdir / "fit_path.png")
+        with Progress(not args.quiet).phase("drawing the figures"):
+            plot_fit(res, outdir / "fit.png")
+            plot_path(res, outdir / "fit_path.png")
     except Exception as exc:  # the estimates are saved; a plot failure must not hide them
         print(f"warning: plotting failed: {type(exc).__name__}: {exc}", file=sys.stderr)
     if not np.all(np.isfinite(res.residual)):
@@ -145,17 +145,14 @@ def _cmd_fit(args) -> int:
 
 def add_parser(sub) -> None:
     """Add ``fit`` to the subparsers `sub`."""
-    from ..cli import SET_HELP
+    from ._common import command_parser
     from .fit import DEFAULT_PARAMS
 
-    p = sub.add_parser(
-        "fit",
-        help="fit parameters of a case to a measured sensor trace",
-        description="Fit Params leaves (and the record's time offset) of an implosion case to "
-        "a measured sensor trace by Levenberg-Marquardt; write DIR/fit.json (estimates ± "
-        "sigma, covariance, correlation, identifiability), DIR/fit.png and DIR/fit_path.png.",
+    p = command_parser(sub, "fit", **_TEXTS)
+    p.add_argument(
+        "--rise", action="store_true", help="the record is the rise above its start, not absolute"
     )
-    p.add_argument("case", metavar="CASE", help="a built-in case name or a TOML case file")
+    p.add_argument("--no-offset", action="store_true", help="do not fit the record's time offset")
     p.add_argument(
         "--trace",
         metavar="FILE.csv",
@@ -167,24 +164,6 @@ def add_parser(sub) -> None:
         metavar="KEY,KEY",
         help=f"dotted Params keys to fit (default: {','.join(DEFAULT_PARAMS)})",
     )
-    p.add_argument(
-        "--rise", action="store_true", help="the record is the rise above its start, not absolute"
-    )
-    p.add_argument("--no-offset", action="store_true", help="do not fit the record's time offset")
     p.add_argument("--sensor", metavar="NAME", help="the case's sensor (default: its first)")
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], help=SET_HELP)
-    p.add_argument(
-        "--dtype",
-        choices=("float32", "float64"),
-        default="float64",
-        help="floating-point precision of the model (default: float64)",
-    )
     p.add_argument("--max-steps", type=int, default=30, help="solver step limit (default: 30)")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: runs/<case>-fit)")
-    p.add_argument("--quiet", action="store_true", help="print nothing but warnings and errors")
-    p.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace the fit.json, fit.png and fit_path.png of an earlier fit in DIR",
-    )
     p.set_defaults(func=_cmd_fit)

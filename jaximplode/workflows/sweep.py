@@ -54,6 +54,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import InputError
+from ..progress import Progress
 from .sweep_prepare import Batch, Members, _label, parse_vary, prepare, resolve, start
 
 __all__ = ["SweepResult", "Members", "Batch", "parse_vary", "resolve", "start", "prepare"]
@@ -236,6 +237,15 @@ def run_batch(batch: Batch, chunk: int, *, progress: bool = False) -> tuple[dict
         idx += [idx[-1]] * (chunk - len(idx))
         systems = _stack([batch.systems[i] for i in idx])
         params = _stack([batch.params[i] for i in idx])
+        if k == 0:  # the compile as a line of its own (every chunk reuses the executable)
+            Progress(progress).compile(
+                f"the batched run ({chunk} members)",
+                _batched,
+                systems,
+                params,
+                _t1(batch),
+                batch.max_steps,
+            )
         out = jax.tree.map(np.asarray, _batched(systems, params, _t1(batch), batch.max_steps))
         parts.append(jax.tree.map(lambda v, m=min(chunk, n - a): v[:m], out))
         if progress:
@@ -298,41 +308,32 @@ def sweep(
     case,
     vary: dict,
     *,
-    cartesian: bool = True,
-    sets=(),
-    dtype: str = "float32",
-    hold_pressure: float | None = None,
-    max_steps: int | None = None,
     max_memory=None,
     chunk: int | None = None,
     progress: bool = False,
+    **options,
 ) -> SweepResult:
     """Run the members of `vary` over `case` as batched coupled runs (see the module
     docstring).
 
     **Arguments:** `case` (a built-in name, a TOML path or an ``implosion`` case dict: the
     reference, whose discretisation every member shares); `vary` ``{key: [values]}``, dotted
-    case keys as ``--set`` takes them, or ``"case"`` with whole cases; `cartesian` the
-    product of the lists (False: zipped, lists of one length); `sets` ``"KEY=VALUE"``
-    overrides for every member; `dtype` ``"float32"`` or ``"float64"`` (x64 enabled);
-    `hold_pressure` (Pa, absolute) to start from the unloaded shell in water at that
-    pressure instead of the predictor's collapse pressure; `max_steps` the static bound on
-    coupled steps; `max_memory` the memory budget (bytes or ``"8G"``); `chunk` members per
-    vmapped call (default: as many as the budget allows); `progress` lines on stderr.
+    case keys as ``--set`` takes them, or ``"case"`` with whole cases; `max_memory` the
+    memory budget (bytes or ``"8G"``); `chunk` members per vmapped call (default: as many
+    as the budget allows); `progress` lines on stderr; `options` the keywords of
+    :func:`~jaximplode.workflows.sweep_prepare.resolve`: `cartesian` the product of the
+    lists (default True; False: zipped, lists of one length), `sets` ``"KEY=VALUE"``
+    overrides for every member, `dtype` ``"float32"`` (default) or ``"float64"`` (x64
+    enabled), `hold_pressure` (Pa, absolute) to start from the unloaded shell in water at
+    that pressure instead of the predictor's collapse pressure, `max_steps` the static
+    bound on coupled steps.
 
     Returns a :class:`SweepResult`. Bad input raises ``InputError`` before any compile; a
     member that fails or stops short is data (its `status`), never an exception."""
+    cartesian = options.get("cartesian", True)
     if not isinstance(cartesian, bool):
         raise InputError("cartesian", cartesian, "True (product) or False (zipped)")
-    members = resolve(
-        case,
-        vary,
-        cartesian=cartesian,
-        sets=sets,
-        dtype=dtype,
-        hold_pressure=hold_pressure,
-        max_steps=max_steps,
-    )
+    members = resolve(case, vary, **options)
     chunk, memory = plan_chunk(members, max_memory, chunk)
     batch = start(members, progress=progress)
     out, wall = run_batch(batch, chunk, progress=progress)

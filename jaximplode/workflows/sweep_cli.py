@@ -23,16 +23,30 @@ import time
 __all__ = ["add_parser"]
 
 
+# the subcommand's help texts (jaximplode.workflows._common.command_parser)
+_TEXTS = dict(
+    help="run a batch of variations of a case as one vmapped run",
+    description="Run the members given by --vary (their Cartesian product, or with --zip "
+    "the lists paired in order) as jax.vmap-ped coupled runs sharing CASE's "
+    "discretisation; write DIR/sweep.csv, sweep.json, sweep.h5 and sweep.png.",
+    files="sweep files",
+    dtype="float32",
+    out="runs/sweep-<case name>",
+    epilog="Exit status: 0 done; 2 invalid input; 3 a member unphysical or stopped short.",
+    case="the reference case: a built-in name or a TOML file",
+    set="; applied to every member",
+)
+
+
 def _cmd_sweep(args) -> int:
     from ..cli import EXIT_OK, EXIT_UNPHYSICAL, _device, _memory_budget, _prepare_outdir
     from ..config import dump_case
+    from ..progress import Progress
     from . import sweep as S
+    from ._common import enable_x64
     from .sweep_report import SWEEP_FILES, write_all
 
-    if args.dtype == "float64":
-        import jax
-
-        jax.config.update("jax_enable_x64", True)  # user-level choice, made by the CLI
+    enable_x64(args.dtype)
     vary = S.parse_vary(args.vary)
     members = S.resolve(
         args.case,
@@ -70,15 +84,16 @@ def _cmd_sweep(args) -> int:
         "hold_pressure_Pa": args.hold_pressure,
         "t_end_s": members.t_end,
     }
-    written = write_all(
-        res,
-        outdir,
-        meta=meta,
-        case_toml=dump_case(members.reference),
-        dtype=args.dtype,
-        device=device,
-        wall=total,
-    )
+    with Progress(not quiet).phase(f"writing the sweep files in {outdir}"):
+        written = write_all(
+            res,
+            outdir,
+            meta=meta,
+            case_toml=dump_case(members.reference),
+            dtype=args.dtype,
+            device=device,
+            wall=total,
+        )
     bad = [i for i, s in enumerate(res.status) if s in ("unphysical", "max-steps", "stalled")]
     if bad:
         which = ", ".join(f"{i} {res.status[i]}" for i in bad)
@@ -92,19 +107,10 @@ def _cmd_sweep(args) -> int:
 
 def add_parser(sub) -> None:
     """Add ``sweep`` to the subparsers `sub` of ``jaximplode``."""
-    from ..cli import MEMORY_HELP, SET_HELP
+    from ..cli import MEMORY_HELP
+    from ._common import command_parser
 
-    p = sub.add_parser(
-        "sweep",
-        help="run a batch of variations of a case as one vmapped run",
-        description="Run the members given by --vary (their Cartesian product, or with --zip "
-        "the lists paired in order) as jax.vmap-ped coupled runs sharing CASE's "
-        "discretisation; write DIR/sweep.csv, sweep.json, sweep.h5 and sweep.png.",
-        epilog="Exit status: 0 done; 2 invalid input; 3 a member unphysical or stopped short.",
-    )
-    p.add_argument(
-        "case", metavar="CASE", help="the reference case: a built-in name or a TOML file"
-    )
+    p = command_parser(sub, "sweep", **_TEXTS)
     p.add_argument(
         "--vary",
         metavar="KEY=V1,V2,...",
@@ -116,20 +122,6 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--zip", action="store_true", help="pair the lists in order instead of their product"
     )
-    p.add_argument(
-        "--set",
-        metavar="KEY=VALUE",
-        action="append",
-        default=[],
-        help=SET_HELP + "; applied to every member",
-    )
-    p.add_argument(
-        "--dtype",
-        choices=("float32", "float64"),
-        default="float32",
-        help="floating-point precision of the runs (default: float32)",
-    )
-    p.add_argument("--out", metavar="DIR", help="output folder (default: runs/sweep-<case name>)")
     p.add_argument("--max-memory", metavar="BYTES", help=MEMORY_HELP)
     p.add_argument(
         "--chunk",
@@ -143,13 +135,5 @@ def add_parser(sub) -> None:
         type=float,
         help="start every member from its unloaded shell in water at rest at PA (Pa, "
         "absolute) instead of at its predicted collapse pressure",
-    )
-    p.add_argument(
-        "--quiet", action="store_true", help="print nothing on stderr but warnings and errors"
-    )
-    p.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace the sweep files of an earlier sweep in DIR (other files are left alone)",
     )
     p.set_defaults(func=_cmd_sweep)

@@ -159,18 +159,11 @@ def _members(vary, cartesian) -> tuple[tuple, list[dict]]:
 
 def _resolve(spec, sets, assignment) -> dict:
     """The validated case of one member (or of the reference, `assignment` empty)."""
-    from ..cases import implosion_kind as IK
-    from ..config import apply_overrides, check_unknown_keys, get_kind, load_case
+    from ._common import implosion_case
 
+    more = [_set_string(k, v) for k, v in assignment.items() if k != CASE_KEY]
     spec = assignment.get(CASE_KEY, spec)
-    c = copy.deepcopy(spec) if isinstance(spec, dict) else load_case(str(spec))
-    apply_overrides(c, list(sets))
-    apply_overrides(c, [_set_string(k, v) for k, v in assignment.items() if k != CASE_KEY])
-    kind = get_kind(c.get("kind"))
-    if kind.name != "implosion":
-        raise InputError("kind", kind.name, '"implosion" (a sweep runs the coupled implosion)')
-    check_unknown_keys(c, kind)
-    IK.validate(c)
+    c = implosion_case(spec, sets, purpose="a sweep runs the coupled implosion", more_sets=more)
     if c["coupling"]["fluid"] != "axisymmetric":
         raise InputError("coupling.fluid", c["coupling"]["fluid"], '"axisymmetric" (mode (b))')
     return c
@@ -327,9 +320,12 @@ def start(members: Members, *, progress: bool = False) -> Batch:
     the thickness calibration where the case asks for it) as ``jaximplode run`` has it,
     or the unloaded shell in water at ``members.hold_pressure``."""
     from ..cases import implosion_kind as IK
+    from ..cases.implosion.predict import predict_shown
     from ..integrate import ImplosionSystem
     from ..params import Params
+    from ..progress import Progress
 
+    shown = Progress(progress)
     t0 = time.perf_counter()
     f = jnp.float64 if members.dtype == "float64" else jnp.float32
     cast = lambda v: jnp.asarray(v, f)
@@ -338,9 +334,9 @@ def start(members: Members, *, progress: bool = False) -> Batch:
     for i, c in enumerate(cases):
         if members.hold_pressure is None:
             if float(c["calibration"]["target_collapse_pressure"]) > 0:
-                c["tube"]["thickness"] = IK.calibrate(c)[0]
+                c["tube"]["thickness"] = IK.calibrate(c, log=shown, progress=shown)[0]
                 ps[i] = Params.from_case(c)
-            pred = IK.predict(c)
+            pred = predict_shown(c, shown, desc=f"sweep: member {i + 1} predictor")
             x0, hist0 = pred.state_at_peak.x, pred.state_at_peak.hist
             pc.append(float(pred.collapse_pressure))
             ph.append(float(pred.collapse_pressure_absolute))

@@ -137,10 +137,9 @@ def plot_sweep(res, path) -> pathlib.Path:
     against the varied key; the peak times and the collapse onset (ms); the first sensor's
     pressure (MPa) against time (ms), one line per member. Failed members (``unphysical``,
     ``max-steps``, ``stalled``) are drawn as crosses."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from ..io import atomic_path
+    from ._common import save_figure
 
     x, labels, xlabel = _axis(res)
     failed = np.asarray([s in _FAILED for s in res.status])
@@ -189,10 +188,7 @@ def plot_sweep(res, path) -> pathlib.Path:
     if len(res.inputs) <= 12:
         a3.legend(loc="best", fontsize=6)
     fig.tight_layout()
-    FigureCanvasAgg(fig)
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    return pathlib.Path(path)
+    return save_figure(fig, path, dpi=110)
 
 
 def _short(v) -> str:

@@ -26,6 +26,7 @@ import pytest
 
 from jaximplode.cli import main
 from jaximplode.errors import InputError
+from jaximplode.workflows.coarse import SHELL_ONLY as SHELL_SETS
 from jaximplode.workflows.fit import fit, read_trace
 from jaximplode.workflows.fit_cli import plot_fit, plot_path
 
@@ -177,15 +178,6 @@ class _ShellRamp:
             model, s0, load, dt=dt, n_save=self.n_save, save_every=self.every, damping=damp
         )
         return {"t": h["t"], "sensors": h["p"][:, None]}
-
-
-SHELL_SETS = (
-    "mesh.n_theta=16",
-    "mesh.n_z=5",
-    "shell_contact.enabled=false",
-    "solver.fast_periods=1",
-    "solver.slow_periods=2",
-)
 
 
 @pytest.mark.slow

@@ -22,8 +22,10 @@ import pytest
 from jaximplode.cli import main
 from jaximplode.errors import InputError
 from jaximplode.workflows import sweep as S
+from jaximplode.workflows.coarse import TINY_SWEEP
 
 # a free-field specimen on a 22 x 89 grid, 16 x 9 shell nodes, 6 us (8 coupled steps)
+TINY = TINY_SWEEP
 TINY = (
     "grid.cell_size=0.0045",
     "mesh.n_theta=16",
