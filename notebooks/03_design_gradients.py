@@ -7,7 +7,7 @@
 # and the collapse pressure; the coupled run from it gives the sensor pressure. Both are
 # traced, so:
 #
-# 1. `jax.jacfwd` gives the sensitivities of the sensor's peak pressure, checked here
+# 1. `jax.jacfwd` gives the sensitivities of the sensor's largest pressure, checked here
 #    against central finite differences;
 # 2. `jax.vmap` runs a sweep over thickness in one compile;
 # 3. `optax` fits the ovality to a "measured" peak pressure (here a synthetic one, from a
@@ -16,6 +16,16 @@
 # Coarse on purpose (4.5 mm cells, 16 x 9 shell nodes, the first 0.3 ms after the
 # trigger): the resolution of `tests/coupling/test_gradients.py`. For real designs use the
 # case's default mesh; the code is the same.
+#
+# **What is differentiated.** The run ends 0.3 ms after the trigger (0.1 ms in the tiny
+# variant), before the walls collapse (about 1 ms later), so its "peak pressure" is the
+# loading plateau at the sensor (about the collapse pressure plus the trigger's
+# overpressure). Every derivative, sweep and fit below is of that plateau, not of the
+# implosion pulse (the collapse spike, the trough, the water hammer). The pulse's
+# features and their smooth forms are `ImplosionDesign.pulse`'s
+# (`jaximplode.analysis`); their forward-mode derivatives through the collapse and wall
+# contact do not yet agree with central differences
+# (`tests/analysis/test_pulse_gradients.py`, docs/method/pulse.md).
 
 # %%
 import copy
@@ -58,7 +68,7 @@ print(
 )
 
 # %% [markdown]
-# ## Sensitivities of the peak pressure, against central finite differences
+# ## Sensitivities of the loading plateau, against central finite differences
 
 # %%
 peak = jax.jit(problem.peak_pressure)
