@@ -55,6 +55,7 @@ _COMMAND_MODULES: tuple[str, ...] = (
     "jaximplode.paraview",
     "jaximplode.workflows.fit_cli",
     "jaximplode.workflows.sweep_cli",
+    "jaximplode.workflows.optimize_cli",
 )
 
 
@@ -103,21 +104,27 @@ def _device() -> str:
     return f"{device.platform}: {device.device_kind}"
 
 
-def _save(outdir: pathlib.Path, out: RunOutput, case_toml, dtype, device, wall) -> list:
+def _save(
+    outdir: pathlib.Path, out: RunOutput, case_toml, dtype, device, wall, quiet=False, animate=False
+):
     from .io import write_results
     from .plot import make_plots
+    from .progress import Progress
 
-    results = write_results(
-        outdir / "results.h5",
-        out,
-        case_toml=case_toml,
-        dtype=dtype,
-        device=device,
-        wall_time_s=wall,
-    )
+    shown = Progress(not quiet)
+    with shown.phase(f"writing {outdir / 'results.h5'}"):
+        results = write_results(
+            outdir / "results.h5",
+            out,
+            case_toml=case_toml,
+            dtype=dtype,
+            device=device,
+            wall_time_s=wall,
+        )
     written = [results]
     try:
-        written += make_plots(out, outdir)
+        with shown.phase("drawing the figures"):
+            written += make_plots(out, outdir, animate=animate)
     except Exception as exc:  # the results are saved; a plot failure must not hide them
         print(f"warning: plotting failed: {type(exc).__name__}: {exc}", file=sys.stderr)
     return written
@@ -234,7 +241,7 @@ def _cmd_run(args) -> int:
         partial = exc.args[0] if exc.args and isinstance(exc.args[0], RunOutput) else None
         if partial is not None:
             partial.status = "interrupted"
-            _save(outdir, partial, case_toml, args.dtype, device, wall)
+            _save(outdir, partial, case_toml, args.dtype, device, wall, quiet, args.animate)
             print(f"interrupted: results up to then saved in {outdir}", file=sys.stderr)
             if sink is not None and sink.exists():
                 print(f"continue it with: jaximplode run --resume {outdir}", file=sys.stderr)
@@ -246,7 +253,7 @@ def _cmd_run(args) -> int:
         if isinstance(exc.partial, RunOutput):
             exc.partial.status = "unphysical"
             exc.partial.diagnosis = exc.partial.diagnosis or exc.diagnosis
-            _save(outdir, exc.partial, case_toml, args.dtype, device, wall)
+            _save(outdir, exc.partial, case_toml, args.dtype, device, wall, quiet, args.animate)
             if sink is not None:
                 sink.remove()
             print(
@@ -258,11 +265,13 @@ def _cmd_run(args) -> int:
         return EXIT_UNPHYSICAL
     wall = time.perf_counter() - t0
 
-    written = _save(outdir, out, case_toml, args.dtype, device, wall)
+    written = _save(outdir, out, case_toml, args.dtype, device, wall, quiet, args.animate)
     if args.xdmf:
         from .paraview import write_xdmf
+        from .progress import Progress
 
-        written += write_xdmf(outdir / "results.h5")
+        with Progress(not quiet).phase("writing the ParaView files"):
+            written += write_xdmf(outdir / "results.h5")
     if sink is not None and out.status != "interrupted":
         sink.remove()  # the run has ended and its results are saved
     # a run stopped short of its end time by a step limit or a time step that no longer
@@ -377,6 +386,11 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also write ParaView files (fields.xdmf, shell.xdmf, paraview.h5; see "
         "`jaximplode xdmf`)",
+    )
+    p.add_argument(
+        "--animate",
+        action="store_true",
+        help="also write DIR/animation.gif: the pressure and the shell over the snapshots",
     )
     checkpoint_cli.add_arguments(p)
     p.set_defaults(func=_cmd_run)

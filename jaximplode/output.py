@@ -20,6 +20,7 @@ RESULT_FILES = (
     "energy.png",
     "fields.png",
     "implosion.png",
+    "animation.gif",
     "fields.xdmf",
     "shell.xdmf",
     "paraview.h5",

@@ -36,7 +36,7 @@ def _datasets(path):
 
 def test_run_prints_each_phase_quiet_prints_nothing_same_bits(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    # the figures have their own tests
+    # the figures have their own tests; here only their phase's line is checked
     monkeypatch.setattr(plot, "make_plots", lambda out, outdir, **kw: [])
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # tqdm's clamping warning, for one
@@ -51,12 +51,16 @@ def test_run_prints_each_phase_quiet_prints_nothing_same_bits(tmp_path, capsys, 
         "compiling the fluid step: done in ",
         "fluid:   0%|",
         "steps to t = 0.2 s of 0.2 s in ",
+        "writing p/results.h5 ...\n",
+        "writing p/results.h5: done in ",
+        "drawing the figures: done in ",
+        "writing the ParaView files: done in ",
         "done: wrote p (",
     ):
         assert line in err, line
     assert "-00:" not in err and "warning" not in err.lower()
     # phases in the order they run
-    order = ["compiling the fluid step: done", "steps to t =", "done: wrote"]
+    order = ["compiling the fluid step: done", "steps to t =", "results.h5: done", "ParaView"]
     assert sorted(order, key=err.index) == order
     a, b = _datasets("q/results.h5"), _datasets("p/results.h5")
     assert a.keys() == b.keys() and len(a) > 10

@@ -190,5 +190,5 @@ def to_output(case, cs, sensors, H, S, status, diagnosis, pred, info) -> RunOutp
         shell=shell,
         summary=summary,
         diagnosis=diagnosis,
-        plots=("sensors", "energy", "fields", "implosion"),
+        plots=("sensors", "energy", "fields"),
     )
