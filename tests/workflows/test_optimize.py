@@ -10,9 +10,9 @@ while the bore ``D - 2t`` stays above a limit. Both constraints are active at th
   converges to it, writes its JSON and figure, and its optimum lies within one grid spacing
   of the lightest feasible design of a ``vmap``ped 8 x 8 grid; bad input raises, naming the
   field, before any compile.
-- slow (over an hour on two shared cores): the same problem with the shell predictor's collapse pressure (the
-  dynamic ramp, traced) on a coarse mesh: converged, feasible, within one grid spacing of
-  the lightest feasible design of an 8 x 8 ``vmap``ped grid.
+- slow (over an hour on two shared cores): the same problem with the shell predictor's
+  collapse pressure (the dynamic ramp, traced) on a coarse mesh: converged, feasible,
+  within one grid spacing of the lightest feasible design of an 8 x 8 ``vmap``ped grid.
 """
 
 import argparse
