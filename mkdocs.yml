@@ -60,6 +60,7 @@ nav:
   - Workflows:
       - Parameter sweeps: workflows.md
       - Fits to a measured trace: workflows-fit.md
+      - Design optimisation: workflows-optimize.md
   - Verification: verification.md
   - Validation: validation.md
   - The reference cases' data: reference-cases.md
@@ -69,4 +70,8 @@ nav:
       - Water-air shock tube: notebooks/01_water_air_shock_tube.md
       - Shell collapse: notebooks/02_shell_collapse.md
       - Design gradients: notebooks/03_design_gradients.md
+      - Gradient check: notebooks/04_gradient_check.md
+      - Sweeps: notebooks/05_sweep.md
+      - Fits: notebooks/06_fit.md
+      - Optimisation: notebooks/07_optimize.md
   - API reference: api.md
