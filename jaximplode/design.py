@@ -8,8 +8,11 @@ enter the shell model (:func:`jaximplode.builders.shell_model`) and the coupled 
 predictor's volume-controlled relaxation ramp (:func:`~jaximplode.shell.predict_collapse`'s
 dynamic path, a fixed number of steps) gives the pre-collapse equilibrium and the collapse
 pressure; the coupled run (mode (b), the fluid at rest at the collapse pressure, triggered
-as in ``loading``) gives the sensor histories. Everything between the design and the
-histories is traced, so ``jax.jacfwd`` gives d(peak pressure)/d(parameters) and ``jax.vmap``
+as in ``loading``) gives the sensor histories. Both runs are :func:`jaximplode.simulate`
+calls, of a :class:`~jaximplode.integrate.ShellSystem` and of an
+:class:`~jaximplode.integrate.ImplosionSystem` started at the ramp's peak state; this class
+holds only what is fixed for them. Everything between the design and the histories is
+traced, so ``jax.jacfwd`` gives d(peak pressure)/d(parameters) and ``jax.vmap``
 a sweep. The static half (mesh and cell counts, step counts, options) is the case's
 :class:`~jaximplode.discretisation.Discretisation`, with its shell sub-step count fixed.
 
@@ -32,9 +35,10 @@ Gradients are verified against central finite differences in float64
 the float32 reference split of the shell's start (that of ``implosion_kind.build_coupled``,
 host-side only), so their start carries a membrane-strain error of order 1e-5.
 
-Reverse mode (``jax.grad``): the predictor's ramp and the coupled steps both run as outer
-scans of checkpointed inner blocks of ``checkpoint_every`` steps (``jax.checkpoint``; each
-step count rounded up to whole blocks), so reverse-mode memory grows with
+Reverse mode (``jax.grad``): the predictor's ramp and the coupled steps both run with a
+:class:`~jaximplode.integrate.CheckpointAdjoint`, outer scans of checkpointed inner blocks
+of ``checkpoint_every`` steps (``jax.checkpoint``; each step count rounded up to whole
+blocks), so reverse-mode memory grows with
 ``n / checkpoint_every`` states plus one block's residuals, not with every step (without it
 the coarse test set-up's 12000 ramp steps asked for 152 GB). With three design parameters
 forward mode is the cheaper choice.
@@ -209,24 +213,23 @@ class ImplosionDesign:
         """The shell alone on its volume-controlled ramp: ``(model, state)``, the state
         holding the peak-load equilibrium (``x_peak``, ``hist_peak``, ``p_peak``)."""
         from .builders import shell_model
+        from .integrate import CheckpointAdjoint, SaveAt, ShellSystem, simulate
         from .shell.collapse import ramp_load
-        from .shell.dynamics import init_state, simulate
+        from .shell.dynamics import init_state
 
         model = shell_model(self.params(design), self.disc, contact=False)
         load = ramp_load(model, self.ramp)
-        dt, damp = (jnp.asarray(v, model.X.dtype) for v in (self.ramp.dt, self.ramp.damping))
-        s0 = init_state(model, load, dt=self.ramp.dt)
-        s, _ = simulate(
-            model,
-            s0,
-            load,
-            dt=dt,
-            n_save=self.n_predictor_blocks,
-            save_every=self.predictor_block_steps,
-            damping=damp,
-            checkpoint=True,
+        system = ShellSystem(model, load, self.ramp.dt, self.ramp.damping)
+        # the ramp ends by its step count: no end time cuts a step
+        sol = simulate(
+            system,
+            init_state(model, load, dt=self.ramp.dt),
+            t1=jnp.inf,
+            saveat=SaveAt(steps=None),
+            adjoint=CheckpointAdjoint(every=self.predictor_block_steps),
+            max_steps=self.n_predictor_steps,
         )
-        return model, s
+        return model, sol.state
 
     def collapse_pressure(self, design: Design | Params) -> jax.Array:
         """The predictor's collapse pressure (Pa, overpressure over the air inside): the
@@ -241,18 +244,26 @@ class ImplosionDesign:
         the energies (J), ``r_min`` (m) and ``valid`` (False for the steps after
         ``t_end``); plus ``collapse_pressure`` (Pa, overpressure) and ``result`` (the fluid
         state's final result code: 0 when the run stayed physical)."""
-        from .builders import coupled_solver
-        from .coupling.coupled import block
+        from .integrate import CheckpointAdjoint, ImplosionSystem, SaveAt, simulate
+        from .shell.dynamics import peak_state
 
         params = self.params(design)
         model, s = self.predictor(params)
-        cs, st, sensors = coupled_solver(params, self.disc, s.x_peak, s.hist_peak, s.p_peak)
-        t1 = jnp.asarray(self.t_end, cs.fluid.grid.nodes[0].dtype)
-        inner = jax.checkpoint(block(cs, sensors, t1, self.block_steps))
-        st, h = jax.lax.scan(lambda c, _: inner(c), st, None, length=self.n_blocks)
-        h = jax.tree.map(lambda a: a.reshape((self.n_steps,) + a.shape[2:]), h)
+        x0, hist0, p0 = peak_state(s, jnp.asarray(self.ramp.dt, s.x.dtype))
+        system = ImplosionSystem(self.disc, x0, hist0, p0)
+        sol = simulate(
+            system,
+            system.init(params),
+            params,
+            t1=self.t_end,
+            saveat=SaveAt(steps=1),
+            adjoint=CheckpointAdjoint(every=self.block_steps),
+            max_steps=self.n_steps,
+        )
+        h = dict(sol.history)
+        h["valid"] = sol.history_valid
         h["collapse_pressure"] = s.p_peak - model.gas_pressure
-        h["result"] = st.fluid.result
+        h["result"] = sol.state.fluid.result
         return h
 
     def peak_pressure(self, design: Design | Params, sensor: str | None = None) -> jax.Array:

@@ -1,12 +1,16 @@
-"""Progress on stderr of the workflows: ``jaximplode fit`` times its step's compile;
-``jaximplode sweep`` prints its members and its writing phase, and nothing under
-``--quiet``. The sweep's coupled run and figure are replaced by stand-ins (their own tests
-are in ``tests/workflows/``).
+"""Progress on stderr of the workflows and the shell predictor: ``jaximplode fit`` times its
+step's compile; ``jaximplode sweep`` prints its members and its writing phase, and nothing
+under ``--quiet``; ``jaximplode collapse`` (slow: the shell's Newton compile takes minutes
+on 2 cores) prints the predictor's compile and increments, nothing under ``--quiet``, and
+the same collapse pressure either way. The sweep's coupled run and figure are replaced by
+stand-ins (their own tests are in ``tests/workflows/``).
 """
 
+import json
 import warnings
 
 import numpy as np
+import pytest
 
 from jaximplode.cli import main
 
@@ -49,3 +53,22 @@ def test_sweep_lines_and_quiet(tmp_path, capsys, monkeypatch):
     for line in ("sweep: member 2/2 starts at 3 MPa", "writing the sweep files in ", "wrote"):
         assert line in err, line
     assert ": done in " in err.split("writing the sweep files in ")[-1]
+
+
+@pytest.mark.slow  # the shell's Newton compile: minutes on 2 cores
+def test_collapse_command_prints_the_predictor_and_quiet_nothing(tmp_path, capsys):
+    argv = ["collapse", "specimen", "--set", "mesh.n_theta=16", "--set", "mesh.n_z=5"]
+    argv += ["--set", "solver.linear_buckling=false"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert main([*argv, "--quiet"]) == 0
+        quiet = capsys.readouterr()
+        assert main(argv) == 0
+        shown = capsys.readouterr()
+    assert quiet.err == ""
+    assert "compiling the Newton iteration ...\n" in shown.err
+    assert "compiling the Newton iteration: done in " in shown.err
+    assert " increments in " in shown.err and "-00:" not in shown.err
+    a, b = (json.loads(c.out) for c in (quiet, shown))
+    assert a["collapse_pressure_Pa"] == b["collapse_pressure_Pa"]  # the same bits
+    assert a["increments"] == b["increments"] and a["lobes"] == b["lobes"]

@@ -407,7 +407,8 @@ def ramp_options(case) -> dict:
 def predict(model, case, *, linear=False, log=None):
     """Run the case's collapse predictor (``solver.method``: ``static`` path following, the
     default, or ``dynamic`` relaxation) on `model`; a :class:`CollapseResult`. `log` as for
-    :func:`~jaximplode.shell.predict_collapse_static` (the static method's lines)."""
+    :func:`~jaximplode.shell.predict_collapse_static` and
+    :func:`~jaximplode.shell.predict_collapse`."""
     from jaximplode.shell.collapse import predict_collapse
     from jaximplode.shell.static import predict_collapse_static
 
@@ -418,6 +419,7 @@ def predict(model, case, *, linear=False, log=None):
         ramp=ramp_options(case),
         max_ramps=case["solver"]["max_ramps"],
         linear=linear,
+        log=log,
     )
 
 

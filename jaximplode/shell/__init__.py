@@ -70,6 +70,9 @@ from jaximplode.shell.collapse import (
     predict_collapse as predict_collapse,
 )
 from jaximplode.shell.collapse import (
+    ramp_load as ramp_load,
+)
+from jaximplode.shell.collapse import (
     ramp_settings as ramp_settings,
 )
 from jaximplode.shell.dynamics import (
@@ -92,6 +95,9 @@ from jaximplode.shell.dynamics import (
 )
 from jaximplode.shell.dynamics import (
     kinetic_energy as kinetic_energy,
+)
+from jaximplode.shell.dynamics import (
+    peak_state as peak_state,
 )
 from jaximplode.shell.dynamics import (
     simulate as simulate,

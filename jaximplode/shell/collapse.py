@@ -207,6 +207,28 @@ class CollapseResult:
     steps: int
 
 
+def collapse_result(
+    model: ShellModel, p_peak: float, *, linear: bool, n_values, t0: float, **fields
+) -> CollapseResult:
+    """The :class:`CollapseResult` of a predictor whose load peaked at `p_peak` (Pa,
+    absolute): the overpressure over the model's initial gas pressure, with the linear
+    buckling pressures of :func:`~jaximplode.shell.buckling.linear_buckling` if `linear`
+    (not for a ring) and the wall time since `t0` (``time.perf_counter()``); `fields` the
+    other fields."""
+    p_lin = n_lin = by_n = None
+    if linear and not model.ring:
+        p_lin, n_lin, by_n = linear_buckling(model, n_values)
+    return CollapseResult(
+        collapse_pressure=p_peak - float(model.gas_pressure),
+        collapse_pressure_absolute=p_peak,
+        buckling_pressure_linear=p_lin,
+        buckling_lobes_linear=n_lin,
+        linear_by_n=by_n,
+        wall_time=time.perf_counter() - t0,
+        **fields,
+    )
+
+
 def predict_collapse(
     model: ShellModel,
     *,
@@ -221,6 +243,7 @@ def predict_collapse(
     n_values=None,
     extra_time=0.0,
     start=None,
+    log=None,
 ) -> CollapseResult:
     """Quasi-static collapse pressure, lobe count and pre-collapse state of `model`.
 
@@ -239,6 +262,9 @@ def predict_collapse(
     - `start`: ``(x, hist, p)``, continue from this equilibrium (positions, plastic history,
       absolute pressure) with the slow ramp rate instead of starting from the reference
       configuration (the static predictor hands over here once its path loses stability).
+    - `log`: ``None``, or a callable given one line of text per event (the compile of a
+      chunk of steps and its wall time, each chunk ``"chunk K: ..."``), host side; it
+      changes no result.
     """
     t0 = time.perf_counter()
     rs = ramp_settings(model, p_ref=p_ref, **(ramp or {}))
@@ -264,10 +290,16 @@ def predict_collapse(
     t_stop = None
     steps = 0
     dt, damp = (jnp.asarray(v, model.X.dtype) for v in (rs.dt, rs.damping))
+    kw = dict(dt=dt, n_save=chunk_saves, save_every=save_every, damping=damp)
+    if log:
+        # the chunk's compile as a line of its own, timed ahead of the first chunk (which
+        # reuses the executable)
+        t_c = time.perf_counter()
+        log("compiling the shell dynamics ...")
+        simulate.lower(model, s, load, **kw).compile()
+        log(f"compiling the shell dynamics: done in {time.perf_counter() - t_c:.1f} s")
     while True:
-        s, h = simulate(
-            model, s, load, dt=dt, n_save=chunk_saves, save_every=save_every, damping=damp
-        )
+        s, h = simulate(model, s, load, **kw)
         steps += chunk_saves * save_every
         h = jax.tree.map(np.asarray, h)
         hist.append(h)
@@ -277,6 +309,11 @@ def predict_collapse(
         if t_stop is None and (dropped or deflected):
             collapsed = True
             t_stop = tt + extra_time
+        if log:
+            log(
+                f"chunk {len(hist)}: {steps} steps, t {tt:.4e} s of {t_end:.4e} s, "
+                f"p {p_now:.6e} Pa (peak {p_peak:.6e} Pa)"
+            )
         if t_stop is not None and tt >= t_stop:
             break
         if tt >= t_end:
@@ -288,23 +325,17 @@ def predict_collapse(
         s,
         (s.x_peak, jnp.zeros_like(s.v), s.hist_peak, s.t_peak, s.p_peak),
     )
-    lobes = lobe_count(model, s.x) if collapsed else lobe_count(model, s.x_peak)
-    p_lin = n_lin = by_n = None
-    if linear and not model.ring:
-        p_lin, n_lin, by_n = linear_buckling(model, n_values)
-    p0 = float(model.gas_pressure)
-    return CollapseResult(
-        collapse_pressure=float(s.p_peak) - p0,
-        collapse_pressure_absolute=float(s.p_peak),
-        lobes=lobes,
+    return collapse_result(
+        model,
+        float(s.p_peak),
+        lobes=lobe_count(model, s.x) if collapsed else lobe_count(model, s.x_peak),
         collapsed=collapsed,
-        buckling_pressure_linear=p_lin,
-        buckling_lobes_linear=n_lin,
-        linear_by_n=by_n,
+        linear=linear,
+        n_values=n_values,
         state_at_peak=peak,
         final_state=s,
         history=history,
         settings=rs,
-        wall_time=time.perf_counter() - t0,
+        t0=t0,
         steps=steps,
     )

@@ -18,6 +18,7 @@ kinetic ``K``, contact ``Ec``, external work ``Wext`` (pressure and internal gas
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import equinox as eqx
@@ -27,6 +28,11 @@ import jax.numpy as jnp
 from jaximplode.shell.material import PlasticState
 from jaximplode.shell.model import ShellModel
 
+PEAK_FIT_STEPS = 64
+"""Steps on each side of a ramp's peak-load step that :func:`peak_state` fits its parabola
+to (on the coarse free field's ramp of 1.07 us steps, 68 us each side: the peak's time
+moves by 35 us per 1 % of wall thickness)."""
+
 __all__ = [
     "AbstractLoad",
     "PressureRamp",
@@ -34,6 +40,7 @@ __all__ = [
     "VolumeControl",
     "ShellState",
     "init_state",
+    "peak_state",
     "step",
     "record",
     "simulate",
@@ -113,11 +120,17 @@ class ShellState(eqx.Module):
     Ec: jax.Array
     Wext: jax.Array
     Wd: jax.Array
-    # the state at the largest external pressure seen (pre-collapse equilibrium)
+    # the state at the largest external pressure seen (pre-collapse equilibrium), with its
+    # neighbours' loads, velocity and the history one step before (see peak_state)
     p_peak: jax.Array
     x_peak: jax.Array
     t_peak: jax.Array
     hist_peak: PlasticState
+    v_peak: jax.Array
+    hist_before_peak: PlasticState
+    p_recent: jax.Array  # (PEAK_FIT_STEPS,) the loads of the last steps, oldest first
+    p_window: jax.Array  # (2 PEAK_FIT_STEPS + 1,) the loads around the peak's step
+    n_after: jax.Array  # how many steps after the peak's are in p_window
 
 
 def forces(model: ShellModel, x, hist, eps_prev, t, load: AbstractLoad, dt, phi_prev, x_lo=None):
@@ -166,8 +179,18 @@ def init_state(
     eps0 = model.material_strains(x) if model.material.rate_dependent else jnp.zeros((), x.dtype)
     t = jnp.zeros((), x.dtype)
     phi0 = model.turning_angles(x)  # the start is taken unfolded (|phi| < pi everywhere)
-    f, fe, _, eps, U, Wp, Ec, V, p, phi = forces(model, x, hist, eps0, t, load, dt, phi0)
+    out = forces(model, x, hist, eps0, t, load, dt, phi0)
     z = jnp.zeros((), x.dtype)
+    # the start keeps its own history: the forces' return map at the start is not a step
+    return _state_at(x, v, t, out, z, z, hist=hist)
+
+
+def _state_at(x, v, t, out, Wext, Wd, hist=None) -> ShellState:
+    """The state at positions `x` (m), velocities `v` (m/s) and time `t` (s) from the
+    :func:`forces` output `out`, with the work terms `Wext`, `Wd` (J) and the plastic
+    history `hist` (default the forces' updated one), as its own peak."""
+    f, fe, new_hist, eps, U, Wp, Ec, V, p, phi = out
+    hist = new_hist if hist is None else hist
     return ShellState(
         x=x,
         v=v,
@@ -182,12 +205,17 @@ def init_state(
         U=U,
         Wp=Wp,
         Ec=Ec,
-        Wext=z,
-        Wd=z,
+        Wext=Wext,
+        Wd=Wd,
         p_peak=p,
         x_peak=x,
         t_peak=t,
         hist_peak=hist,
+        v_peak=v,
+        hist_before_peak=hist,
+        p_recent=jnp.full((PEAK_FIT_STEPS,), p),
+        p_window=jnp.full((2 * PEAK_FIT_STEPS + 1,), p),
+        n_after=jnp.zeros((), jnp.int32),
     )
 
 
@@ -199,33 +227,69 @@ def step(model: ShellModel, s: ShellState, load: AbstractLoad, dt, damping=0.0) 
         vh = model.constrain(s.v + 0.5 * dt * (s.f / m - a * s.v))
         x = s.x + dt * vh
         t = s.t + dt
-        f, fe, hist, eps, U, Wp, Ec, V, p, phi = forces(model, x, s.hist, s.eps, t, load, dt, s.phi)
+        out = forces(model, x, s.hist, s.eps, t, load, dt, s.phi)
+        f, fe = out[:2]
         v = model.constrain((vh + 0.5 * dt * f / m) / (1.0 + 0.5 * a * dt))
         Wext = s.Wext + 0.5 * jnp.sum((s.f_ext + fe) * (x - s.x))
         Wd = s.Wd + a * dt * jnp.sum(m * vh**2)
-        up = p > s.p_peak
+        new = _state_at(x, v, t, out, Wext, Wd)
+        up = new.p > s.p_peak
         keep = lambda new, old: jnp.where(up, new, old)
-        return ShellState(
-            x=x,
-            v=v,
-            hist=hist,
-            eps=eps,
-            phi=phi,
-            f=f,
-            f_ext=fe,
-            t=t,
-            p=p,
-            V=V,
-            U=U,
-            Wp=Wp,
-            Ec=Ec,
-            Wext=Wext,
-            Wd=Wd,
-            p_peak=keep(p, s.p_peak),
+        m_fit = PEAK_FIT_STEPS
+        at_peak = jnp.concatenate([s.p_recent, new.p[None], jnp.full((m_fit,), new.p)])
+        j = jnp.minimum(m_fit + 1 + s.n_after, 2 * m_fit)
+        later = jnp.where(
+            s.n_after < m_fit,
+            jax.lax.dynamic_update_index_in_dim(s.p_window, new.p, j, 0),
+            s.p_window,
+        )
+        return dataclasses.replace(
+            new,
+            p_peak=keep(new.p, s.p_peak),
             x_peak=keep(x, s.x_peak),
             t_peak=keep(t, s.t_peak),
-            hist_peak=jax.tree.map(keep, hist, s.hist_peak),
+            hist_peak=jax.tree.map(keep, new.hist, s.hist_peak),
+            v_peak=keep(v, s.v_peak),
+            hist_before_peak=jax.tree.map(keep, s.hist, s.hist_before_peak),
+            p_recent=jnp.concatenate([s.p_recent[1:], new.p[None]]),
+            p_window=keep(at_peak, later),
+            n_after=jnp.where(up, 0, jnp.minimum(s.n_after + 1, m_fit)),
         )
+
+
+def peak_state(s: ShellState, dt):
+    """The peak-load equilibrium of a ramp, ``(x, hist, p)`` (m, the plastic history, Pa),
+    with the derivative of the load history's continuous-time peak.
+
+    The values are those of the step of the largest load, ``s.x_peak, s.hist_peak,
+    s.p_peak``, bit for bit. Their derivative is not the one at that fixed step: the peak's
+    step k* moves with the parameters, and at a limit point the state moves fast along the
+    path (on the coarse free field d x / d thickness at the fixed step is 20 times the peak
+    state's). The load history around the peak, ``PEAK_FIT_STEPS`` steps (of `dt`, s) on
+    each side, is fitted by least squares with a parabola whose vertex is at
+    ``t* = t_k + delta``; the returned state is ``x_k + (delta - sg(delta)) v_k`` (``sg``
+    stop_gradient; the history likewise, with its rate over the last step), which is ``x_k``
+    in value and carries ``v_k d delta / d theta`` in its derivative: the implicit-function
+    derivative of the peak time, d t* / d theta = -(d^2 p / dt dtheta) / (d^2 p / dt^2),
+    on the fitted parabola. The wide fit, not the three samples next to the peak, because
+    the load's step-to-step noise (the relaxation's residual oscillation) sets the local
+    curvature. The load keeps its own derivative: d p / d t = 0 at the peak (the envelope
+    theorem). A peak fewer than ``PEAK_FIT_STEPS`` steps before the ramp's end (a ramp
+    that stops at or before its limit point), or a fit with no maximum inside the window,
+    gets no correction."""
+    m = PEAK_FIT_STEPS
+    j = jnp.arange(-m, m + 1, dtype=s.p_window.dtype)
+    A = jnp.stack([jnp.ones_like(j), j, j * j], axis=1)
+    coef = jnp.linalg.solve(A.T @ A, A.T @ s.p_window)
+    b, c = coef[1], coef[2]
+    ok = (c < 0) & (s.n_after >= m)
+    delta = jnp.where(ok, -b / (2.0 * jnp.where(ok, c, -1.0)), 0.0)
+    ok = ok & (jnp.abs(delta) <= m)
+    delta = jnp.where(ok, delta, 0.0) * dt
+    wgt = delta - jax.lax.stop_gradient(delta)
+    x = s.x_peak + wgt * s.v_peak
+    hist = jax.tree.map(lambda a, h: a + wgt * (a - h) / dt, s.hist_peak, s.hist_before_peak)
+    return x, hist, s.p_peak
 
 
 def kinetic_energy(model: ShellModel, v):

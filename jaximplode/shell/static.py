@@ -41,8 +41,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaximplode.shell.buckling import linear_buckling
-from jaximplode.shell.collapse import CollapseResult, lobe_count, reference_pressure
+from jaximplode.shell.collapse import (
+    CollapseResult,
+    collapse_result,
+    lobe_count,
+    reference_pressure,
+)
 from jaximplode.shell.colouring import jacobian_pattern
 from jaximplode.shell.dynamics import PressureRamp, init_state
 from jaximplode.shell.material import PlasticState
@@ -141,6 +145,9 @@ def predict_collapse_static(
       e.g. for finite differences.
     - `ramp`: keyword arguments of :func:`~jaximplode.shell.ramp_settings` for the dynamic
       continuation past a bifurcation (its slow rate is used).
+    - `log`: ``None``, or a callable given one line of text per event (the Newton
+      iteration's compile and its wall time, each converged increment ``"increment K:
+      ..."``, the dynamic continuation), host side; it changes no result.
 
     Contact is not part of the static problem (the path stops at the limit point, before the
     walls meet); ``model.contact`` is ignored. Material rate effects are ignored (static).
@@ -242,6 +249,15 @@ def predict_collapse_static(
                 lo_lam = mid
             else:
                 hi_lam = mid
+
+    if log:
+        # the Newton iteration's compile as a line of its own, timed ahead of the first
+        # solve (which reuses the executable: the same arguments' types as its first call)
+        t_c = time.perf_counter()
+        log("compiling the Newton iteration ...")
+        V_1, p_1 = jnp.asarray(V0 - dlam0, dtype), jnp.asarray(p_gas0, dtype)
+        newton_iteration.lower(model, pat, x, p_1, hist, V_1, tols).compile()
+        log(f"compiling the Newton iteration: done in {time.perf_counter() - t_c:.1f} s")
 
     bif: list = []
     k_crit = None
@@ -364,6 +380,9 @@ def predict_collapse_static(
     if status == "bifurcation" and st.continue_dynamic:
         from jaximplode.shell.collapse import predict_collapse
 
+        if log:
+            log("bifurcation: continuing with the dynamic-relaxation predictor ...")
+
         dyn = predict_collapse(
             model,
             p_ref=p_ref,
@@ -372,14 +391,12 @@ def predict_collapse_static(
             start=(x_last, path["hist"][-1], ps[-1]),
             drop=st.drop,
             deflection=st.deflection,
+            log=log,
         )
         collapsed = dyn.collapsed
         final = dyn.final_state
         lobes = dyn.lobes
         status = "collapsed (dynamic continuation)" if collapsed else "bifurcation"
-    p_lin = n_lin = by_n = None
-    if linear and not model.ring:
-        p_lin, n_lin, by_n = linear_buckling(model, n_values)
     r_mid = [np.hypot(*np.asarray(model.cross_section(xx))[:, :2].T) for xx in path["x"]]
     z = np.zeros(len(ps))
     history = dict(
@@ -407,18 +424,17 @@ def predict_collapse_static(
         dynamic=None if dyn is None else dyn.history,
         dynamic_steps=0 if dyn is None else dyn.steps,
     )
-    return CollapseResult(
-        collapse_pressure=p_star - p_gas0,
-        collapse_pressure_absolute=p_star,
+    return collapse_result(
+        model,
+        p_star,
         lobes=lobes,
         collapsed=collapsed,
-        buckling_pressure_linear=p_lin,
-        buckling_lobes_linear=n_lin,
-        linear_by_n=by_n,
+        linear=linear,
+        n_values=n_values,
         state_at_peak=peak,
         final_state=final,
         history=history,
         settings=st,
-        wall_time=time.perf_counter() - t0,
+        t0=t0,
         steps=len(ps) - 1,
     )

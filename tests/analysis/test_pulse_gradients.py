@@ -124,6 +124,40 @@ def _verify(case, t_end, n_steps, names):
 
 
 @pytest.mark.slow
+def test_peak_state_derivative_follows_the_peak():
+    """The coupled run's start, the predictor's peak-load state
+    (:func:`jaximplode.shell.peak_state`), differentiated in thickness against central
+    differences of 1e-3 of the wall, a step that moves the ramp's peak about 57 steps: within
+    5 %, and the same value as the peak step's. At the fixed peak step the derivative is
+    about 20 times too large (the path runs fast along the mode at the limit point)."""
+    from jaximplode.shell import peak_state
+
+    P = ImplosionDesign(implosion_case("free-field", *FREE_FIELD), t_end=1e-4)
+    p0 = P.nominal_params
+    t0 = p0.tube.thickness
+
+    def state(t):
+        _, s = P.predictor(eqx.tree_at(lambda p: p.tube.thickness, p0, t))
+        x, _, _ = peak_state(s, jnp.asarray(P.ramp.dt, s.x.dtype))
+        return x, s.x_peak, s.t_peak
+
+    f = jax.jit(state)
+    (x, x_step, _), (dx, dx_step, _) = jax.jit(lambda t: jax.jvp(state, (t,), (jnp.ones_like(t),)))(
+        t0
+    )
+    assert bool(jnp.all(x == x_step))
+    h = 1e-3 * float(t0)
+    up, dn = f(t0 + h), f(t0 - h)
+    fd = (up[0] - dn[0]) / (2 * h)
+    steps = float(up[2] - dn[2]) / P.ramp.dt
+    err = float(jnp.linalg.norm(dx - fd) / jnp.linalg.norm(fd))
+    err_step = float(jnp.linalg.norm(dx_step - fd) / jnp.linalg.norm(fd))
+    print(f"peak moved {steps:.1f} steps; rel error {err:.3e}, at the fixed step {err_step:.3e}")
+    assert abs(steps) > 10
+    assert err < 0.05
+
+
+@pytest.mark.slow
 def test_free_field_pulse_gradients_match_central_differences():
     names = ("spike", "spike_smooth", "trough", "impulse", "positive_impulse")
     _verify(implosion_case("free-field", *FREE_FIELD), 2.3e-3, 3300, names)

@@ -40,7 +40,8 @@ def predict(case, *, method=None, log=None):
     collapse pressure as ``jaximplode collapse``; or ``dynamic``, the relaxation ramp of
     :func:`~jaximplode.shell.predict_collapse` (a fixed number of steps, which the
     design-gradient path differentiates). `log` as for
-    :func:`~jaximplode.shell.predict_collapse_static` (the static method's lines)."""
+    :func:`~jaximplode.shell.predict_collapse_static` and
+    :func:`~jaximplode.shell.predict_collapse`."""
     from ...shell.collapse import predict_collapse
     from ...shell.static import StaticSettings, predict_collapse_static
 
@@ -60,6 +61,7 @@ def predict(case, *, method=None, log=None):
             ramp=SC.ramp_options(case),
             max_ramps=case["solver"]["max_ramps"],
             linear=False,
+            log=log,
         )
 
 
