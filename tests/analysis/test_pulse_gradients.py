@@ -2,8 +2,9 @@
 
 d(collapse spike, cavitation trough, first water-hammer peak, impulse)/d(wall thickness,
 Young's modulus, yield stress, ovality, eccentricity, one Fourier mode's amplitude), by
-forward mode (``jax.jacfwd``) against central finite differences (step 1e-4 of each value,
-float64), within 10 %; and reverse mode through the checkpointed blocks (one ``jax.vjp``
+forward mode (``jax.jacfwd``) against central finite differences (step 1e-3 of each value,
+float64: a step that moves the predictor's peak many ramp steps, so that the differences see
+the continuous peak that :func:`jaximplode.shell.peak_state` differentiates), within 10 %; and reverse mode through the checkpointed blocks (one ``jax.vjp``
 with a random cotangent over the features, so one backward pass) against the forward
 Jacobian's transpose times that cotangent, within 1e-6. The features are read in the windows of
 the nominal run (:meth:`jaximplode.ImplosionDesign.nominal_pulse`); the finite differences
@@ -96,7 +97,7 @@ def _verify(case, t_end, n_steps, names):
     for k in LEAVES:
         t0 = time.perf_counter()
         x = float(theta0[k])
-        h = 1e-4 * abs(x)
+        h = 1e-3 * abs(x)
         at = lambda v, k=k: dict(theta0, **{k: jnp.asarray(v, p0.tube.thickness.dtype)})
         up, dn = np.asarray(f(at(x + h))), np.asarray(f(at(x - h)))
         fd = (up - dn) / (2 * h)
