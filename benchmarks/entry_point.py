@@ -234,11 +234,9 @@ def main(argv=None):
         "wall_s": time.perf_counter() - t_all,
     }
     path = ROOT / "benchmarks" / "results" / (args.out or f"entry_point_{args.dtype}.json")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp_path = path.with_suffix(".json.tmp")
-    tmp_path.write_text(json.dumps(out, indent=2))
-    tmp_path.replace(path)
-    print(json.dumps(out, indent=2))
+    from jaximplode.io import atomic_write_text
+
+    print(atomic_write_text(path, json.dumps(out, indent=2)).read_text())
 
 
 if __name__ == "__main__":

@@ -212,14 +212,9 @@ def main(argv=None):
         "peak_rss_MiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "results": results,
     }
-    import pathlib
+    from jaximplode.io import atomic_write_text
 
-    p = pathlib.Path(args.out)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_suffix(".tmp")
-    tmp.write_text(json.dumps(out, indent=2))
-    tmp.replace(p)
-    print(json.dumps(out, indent=2))
+    print(atomic_write_text(args.out, json.dumps(out, indent=2)).read_text())
 
 
 if __name__ == "__main__":

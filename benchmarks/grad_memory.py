@@ -20,6 +20,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
 
+from jaximplode.io import atomic_write_text  # noqa: E402
 from tests.fluid.test_gradients_transforms import peak_pressure  # noqa: E402
 
 
@@ -45,11 +46,7 @@ def main(argv=None):
             )
             print(json.dumps(rows[-1]), file=sys.stderr)
     out = {"device": str(jax.devices()[0]), "dtype": "float64", "cells": 80, "rows": rows}
-    p = pathlib.Path(args.out)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.with_suffix(".tmp").write_text(json.dumps(out, indent=2))
-    p.with_suffix(".tmp").replace(p)
-    print(json.dumps(out, indent=2))
+    print(atomic_write_text(args.out, json.dumps(out, indent=2)).read_text())
 
 
 if __name__ == "__main__":

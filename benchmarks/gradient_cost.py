@@ -38,6 +38,7 @@ import equinox as eqx  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from jaximplode import ImplosionDesign  # noqa: E402
+from jaximplode.io import atomic_write_text  # noqa: E402
 from tests.analysis.test_pulse_gradients import FREE_FIELD  # noqa: E402
 from tests.coupling.helpers import implosion_case  # noqa: E402
 
@@ -110,11 +111,7 @@ def main(argv=None):
         "leaves": ["tube.thickness", "material.E", "material.yield_stress"],
         "rows": rows,
     }
-    p = pathlib.Path(args.out)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.with_suffix(".tmp").write_text(json.dumps(out, indent=2))
-    p.with_suffix(".tmp").replace(p)
-    print(json.dumps(out, indent=2))
+    print(atomic_write_text(args.out, json.dumps(out, indent=2)).read_text())
 
 
 if __name__ == "__main__":

@@ -4,11 +4,12 @@ d(collapse spike, cavitation trough, first water-hammer peak, impulse)/d(wall th
 Young's modulus, yield stress, ovality, eccentricity, one Fourier mode's amplitude), by
 forward mode (``jax.jacfwd``) against central finite differences (step 1e-3 of each value,
 float64: a step that moves the predictor's peak many ramp steps, so that the differences see
-the continuous peak that :func:`jaximplode.shell.peak_state` differentiates), within 10 %; and reverse mode through the checkpointed blocks (one ``jax.vjp``
-with a random cotangent over the features, so one backward pass) against the forward
-Jacobian's transpose times that cotangent, within 1e-6. The features are read in the windows of
-the nominal run (:meth:`jaximplode.ImplosionDesign.nominal_pulse`); the finite differences
-run one after another, each result printed as it comes.
+the continuous peak that :func:`jaximplode.shell.peak_state` differentiates), within 10 %;
+and reverse mode through the checkpointed blocks (one ``jax.vjp`` with a random cotangent
+over the features, so one backward pass) against the forward Jacobian's transpose times that
+cotangent, within 1e-6. The features are read in the windows of the nominal run
+(:meth:`jaximplode.ImplosionDesign.nominal_pulse`); the finite differences run one after
+another, each result printed as it comes.
 
 - the coarse free field (``COARSE_FREE_FIELD`` with the shell contact on and an
   (n, m) = (2, 2) mode of 2 um) to 2.3 ms (3300 steps of about 0.73 us): its collapse onset
