@@ -405,9 +405,9 @@ class ShellModel(eqx.Module):
         flat on each other with their nodes facing: each node then sits in two node-segment
         pairs as the node and in two more as a segment's end, each pair of stiffness
         ``k = c_k E t A / h^2`` (``contact_energy``), and the two facing nodes moving
-        against each other give ``omega^2 = 8 k / m``, m = rho t A the node's mass. (The
-        earlier bound counted one spring, ``k / m``; a shell crushed alone at the default
-        safety then gained spurious energy in a slam, ``benchmarks/shell_slam_energy.py``.)
+        against each other give ``omega^2 = 8 k / m``, m = rho t A the node's mass. (One
+        spring's ``k / m`` is not enough: a shell crushed alone at the default safety then
+        gains spurious energy when its walls slam together.)
         """
         c = self.material.wave_speed
         t = jnp.max(self.thickness)
