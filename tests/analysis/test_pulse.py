@@ -2,7 +2,8 @@
 
 A confined trace (drawdown, collapse spike, cavitation trough, water-hammer peak) and a
 free-field one, each a sum of Gaussians with known extrema, and a coupled run's record
-(``data/experiment_coarse_sensor2.npz``: sensor 2 of the coarse experiment of
+(``data/experiment_coarse_sensor2.npz``, made by ``python -m tests.analysis.data.regenerate``:
+sensor 2 of the coarse experiment of
 ``test_pulse_gradients.py``, float64, every fourth step): the host rule
 (:func:`jaximplode.analysis.pulse_features`) finds each feature on its sample; a record cut
 short flags the peak it misses; the prominence is scipy's; the traced hard measures in the
